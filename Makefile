@@ -1,0 +1,93 @@
+# lanefree: top-level entry points.
+#
+#   make deps        install missing Debian packages (scripts/install-deps.sh)
+#   make build       Release build in build/ (warnings are errors)
+#   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
+#   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
+#                    then the Python figure tests
+#   make run         simulate $(SCENARIO) into $(OUT) and plot it
+#                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES_ARGS=--corridors]
+#   make bench       run the benchmarks of the Release build
+#   make format      clang-format -i the C++ sources in src tests bench
+#   make clean       remove build/ and build-asan/ (runs/ is kept)
+
+SHELL := /bin/bash
+
+PYTHON     ?= /usr/bin/python3
+JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
+CTEST_JOBS ?= 2
+
+BUILD_DIR ?= build
+ASAN_DIR  ?= build-asan
+
+SCENARIO     ?= scenarios/etoile-each-od.toml
+OUT          ?= runs/$(basename $(notdir $(SCENARIO)))
+FIGURES_ARGS ?=
+BENCH_ARGS   ?=
+
+FORMAT_DIRS := src tests bench
+
+.PHONY: all deps build build-asan test test-cpp test-asan test-python run bench format \
+        format-check clean
+
+# Targets run one after another; ninja and ctest do the parallel work.
+.NOTPARALLEL:
+
+all: build
+
+deps:
+	@bash scripts/install-deps.sh
+
+build: deps
+	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLANEFREE_WERROR=ON
+	ninja -C $(BUILD_DIR) -j $(JOBS)
+
+build-asan: deps
+	cmake -S . -B $(ASAN_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DLANEFREE_SANITIZE=ON \
+	      -DLANEFREE_BENCH=OFF -DLANEFREE_WERROR=ON
+	ninja -C $(ASAN_DIR) -j $(JOBS)
+
+test: deps build build-asan
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS)
+	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
+	$(PYTHON) -m unittest discover -s tests/figures
+
+# The pieces of `test`, each on its own (they do not rebuild).
+test-cpp:
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS)
+
+test-asan:
+	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
+
+test-python:
+	$(PYTHON) -m unittest discover -s tests/figures
+
+run: deps build
+	./$(BUILD_DIR)/lanefree run $(SCENARIO) --out $(OUT)
+	$(PYTHON) scripts/figures.py $(OUT) $(FIGURES_ARGS)
+	@echo
+	@echo "Run of $(SCENARIO) written to $(OUT)/:"
+	@ls -1 $(OUT) | sed 's|^|  $(OUT)/|'
+	@echo "Figures: $(OUT)/paths.png $(OUT)/speed.png $(OUT)/acceleration.png $(OUT)/steering.png"
+
+bench: deps build
+	@if [ ! -x $(BUILD_DIR)/lanefree_bench ]; then \
+	  echo "make bench: $(BUILD_DIR)/lanefree_bench was not built (no bench/*.cpp?)" >&2; \
+	  exit 1; \
+	fi
+	./$(BUILD_DIR)/lanefree_bench $(BENCH_ARGS)
+
+format:
+	@command -v clang-format >/dev/null || { echo "make format: clang-format not found" >&2; exit 1; }
+	find $(FORMAT_DIRS) -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.cc' \) \
+	     -print0 | xargs -0 -r clang-format -i
+
+# Fails if any C++ source is not formatted (changes nothing).
+format-check:
+	@command -v clang-format >/dev/null || { echo "make format-check: clang-format not found" >&2; exit 1; }
+	find $(FORMAT_DIRS) -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.cc' \) \
+	     -print0 | xargs -0 -r clang-format --dry-run -Werror
+
+clean:
+	rm -rf $(BUILD_DIR) $(ASAN_DIR)
+	find scripts tests -type d -name __pycache__ -prune -exec rm -rf {} +

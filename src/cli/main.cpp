@@ -1,0 +1,144 @@
+// lanefree command-line interface: run, check.
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "lanefree/run.hpp"
+#include "lanefree/scenario_io.hpp"
+#include "lanefree/simulation.hpp"
+#include "lanefree/version.hpp"
+
+namespace {
+
+// the only process-wide state: set by SIGINT/SIGTERM so a run can abandon its staged files
+std::atomic<bool> g_cancel{false};
+void on_signal(int) { g_cancel.store(true); }
+
+constexpr int kExitBadInput = 2;
+constexpr int kExitAuditFailed = 3;
+
+void print_audit(const lanefree::RunResult& r, const std::string& out_dir) {
+  const lanefree::Audit& a = r.audit;
+  fmt::print("audit: {}\n", lanefree::audit_passed(a) ? "PASSED" : "FAILED");
+  fmt::print("  trips {} exited {} unfinished {} wrong exits {}\n", r.trips, r.exited, a.unfinished, a.wrong_exits);
+  fmt::print("  collisions {} (pair-steps {}), body off road {} vehicle-steps (max depth {:.3f} m)\n",
+             a.collision_events, a.collision_steps, a.offroad_steps, a.max_offroad_depth);
+  fmt::print("  corridor violations {}, speed range [{:.2f}, {:.2f}] m/s, numerical issues {}\n",
+             a.corridor_violations, std::isfinite(a.min_speed) ? a.min_speed : 0.0, a.max_speed, a.numerical_issues);
+  fmt::print("  limit hits: accel {} steer {} speed-cap {}; boundary active {} crossed {}\n", a.accel_limit_hits,
+             a.steer_limit_hits, a.speed_cap_hits, a.boundary_active, a.bounds_crossed);
+  fmt::print("simulated {:.1f} s in {:.2f} s wall ({:.1f}x real time)\n", r.simulated_seconds, r.wall_seconds,
+             r.wall_seconds > 0 ? r.simulated_seconds / r.wall_seconds : 0.0);
+  fmt::print("outputs: {}/ (trajectories.csv trips.csv geometry.json corridors.json summary.json)\n", out_dir);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lanefree: automated vehicles on lane-free roundabouts (Naderi, Papageorgiou et al.)"};
+  app.set_version_flag("--version", std::string("lanefree ") + lanefree::kVersion);
+  app.require_subcommand(1);
+
+  std::string scenario_path;
+  std::string out_dir;
+  std::vector<std::string> sets;
+  std::int64_t seed = -1;
+  bool quiet = false;
+  bool strict = false;
+  bool no_traj = false;
+  auto* run = app.add_subcommand("run", "run a scenario and write its run directory");
+  run->add_option("scenario", scenario_path, "scenario file (TOML)")->required();
+  run->add_option("--out", out_dir, "run directory (default runs/<scenario name>)");
+  run->add_option("--seed", seed, "override simulation.seed");
+  run->add_option("--set", sets, "override a parameter: dotted.key=value (repeatable)");
+  run->add_flag("--quiet", quiet, "no progress and no audit print-out");
+  run->add_flag("--strict", strict, "exit with code 3 when the audit fails");
+  run->add_flag("--no-trajectories", no_traj, "do not write trajectories.csv");
+
+  std::string check_path;
+  std::vector<std::string> check_sets;
+  auto* check = app.add_subcommand("check", "validate a scenario file and describe it");
+  check->add_option("scenario", check_path, "scenario file (TOML)")->required();
+  check->add_option("--set", check_sets, "override a parameter: dotted.key=value (repeatable)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitBadInput;
+  }
+
+  if (check->parsed()) {
+    try {
+      const lanefree::ScenarioDef sc = lanefree::load_scenario(check_path, check_sets);
+      const lanefree::Model m(sc);
+      int kinds[3] = {0, 0, 0};
+      for (const auto& c : m.corridors) ++kinds[static_cast<int>(c.kind)];
+      fmt::print("{}: ok\n  scenario '{}': {} branches, {} ODs ({} visible, {} next-branch, {} invisible)\n",
+                 check_path, sc.name, m.geometry.branch_count(), m.corridors.size(), kinds[0], kinds[1], kinds[2]);
+      fmt::print("  ring {} m to {} m, vehicles {}, dt {} s, duration {} s\n", sc.geometry.inner_radius,
+                 sc.geometry.outer_radius, sc.demand.vehicles.size(), sc.params.simulation.dt,
+                 sc.params.simulation.duration);
+      return 0;
+    } catch (const lanefree::ScenarioError& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+
+  lanefree::ScenarioDef sc;
+  try {
+    if (seed >= 0) sets.push_back(fmt::format("simulation.seed={}", seed));
+    sc = lanefree::load_scenario(scenario_path, sets);
+  } catch (const lanefree::ScenarioError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  if (out_dir.empty()) out_dir = "runs/" + sc.name;
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  lanefree::RunOptions opt;
+  opt.out_dir = out_dir;
+  opt.cancel = &g_cancel;
+  opt.write_trajectories = !no_traj;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  double last_line = -1e9;
+  if (!quiet) {
+    opt.progress = [&](double t, double duration, size_t n) {
+      if (tty) {
+        const int width = 40;
+        const int filled = static_cast<int>(width * std::min(1.0, t / duration));
+        fmt::print(stderr, "\r[{}{}] {:7.1f} s  {:5} vehicles", std::string(static_cast<size_t>(filled), '#'),
+                   std::string(static_cast<size_t>(width - filled), ' '), t, n);
+      } else if (t - last_line >= 60.0) {
+        fmt::print(stderr, "t = {:.0f} s, {} vehicles on the network\n", t, n);
+        last_line = t;
+      }
+    };
+  }
+  lanefree::RunResult res;
+  try {
+    res = lanefree::run_scenario(sc, opt);
+  } catch (const std::exception& e) {
+    std::cerr << "\nerror: " << e.what() << "\n";
+    return 1;
+  }
+  if (tty && !quiet) fmt::print(stderr, "\n");
+  if (res.cancelled) {
+    std::cerr << "interrupted: nothing written to " << out_dir << "\n";
+    return 130;
+  }
+  if (!quiet) print_audit(res, out_dir);
+  if (strict && !lanefree::audit_passed(res.audit)) return kExitAuditFailed;
+  return 0;
+}

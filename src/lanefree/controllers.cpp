@@ -1,0 +1,234 @@
+#include "lanefree/controllers.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lanefree/geometry.hpp"
+
+namespace lanefree {
+
+namespace {
+// speeds below this are treated as this when converting a yaw rate into a steering angle
+constexpr double kSteerSpeedFloor = 0.5;  // m/s
+// lower cap of (cos e - cos Theta) in the orientation barrier: the barrier of (9)/(14)
+// is singular at |e| = Theta and meaningless beyond it
+constexpr double kBarrierFloor = 0.02;
+
+double barrier_gap(double cos_e, double cos_theta) { return std::max(cos_e - cos_theta, kBarrierFloor); }
+}  // namespace
+
+double potential_derivative(double d, double gamma1, double gamma2, double gamma3) {
+  // (11) V'(d) = gamma1 (1 / (1 + exp(gamma3 - d / gamma2)) - 1)
+  return gamma1 * (1.0 / (1.0 + std::exp(gamma3 - d / gamma2)) - 1.0);
+}
+
+double smooth_ramp(double x, double eps) {
+  // (12)
+  if (x <= -eps) return 0.0;
+  if (x < 0.0) return (x + eps) * (x + eps) / (2.0 * eps);
+  return (eps * eps + 2.0 * eps * x) / (2.0 * eps);
+}
+
+double viscous_kernel(double d, double q, double lambda) {
+  // (16)
+  return d < lambda ? q * (lambda - d) * (lambda - d) : 0.0;
+}
+
+NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
+                         std::span<const NeighborObs> neighbors, const StraightNlfcParams& p,
+                         const StraightPhaseGains& g, const VehicleParams& vp) {
+  const double sigma = vp.length;
+  const double v = ego.v;
+  // skewed frame of the desired orientation (Section III.A); aura on the front axle
+  const Skewed me = to_skewed(ego.x + sigma * std::cos(ego.theta), ego.y + sigma * std::sin(ego.theta),
+                              ego.theta, theta_d);
+  const double gamma1 = p.gamma1_0 + p.gamma1_v * v;
+  double sx = 0.0;  // sum V'(d) (x_i - x_j) / d
+  double sy = 0.0;  // sum V'(d) (y_i - y_j) / d
+  for (const NeighborObs& nb : neighbors) {
+    const Skewed o = to_skewed(nb.xf, nb.yf, nb.theta, theta_d);
+    const double dx = me.x - o.x;
+    const double dy = me.y - o.y;
+    const double d = std::sqrt(dx * dx + p.p * dy * dy);  // (10)
+    if (d < 1e-9) continue;
+    const double vd = nb.weight * potential_derivative(d, gamma1, p.gamma2, p.gamma3);
+    sx += vd * dx / d;
+    sy += vd * dy / d;
+  }
+  const double xi = me.xi;
+  // (9) speed loop; v cos(theta) - v* is tracked as v - v* (docs/decisions.md D4)
+  const double c_max = vp.v_max / (v_star * (vp.v_max - v_star));
+  const double K = g.mu2 + sx / v_star + c_max * smooth_ramp(-sx, p.epsilon);
+  NlfcOutput out;
+  out.F = -K * (v - v_star) - sx;
+  // (9) steering loop with the orientation barrier of Theta
+  const double gap = barrier_gap(std::cos(xi), std::cos(deg2rad(g.Theta_deg)));
+  const double vs = std::max(v, kSteerSpeedFloor);
+  const double denom = v_star + p.A / (vs * gap * gap);
+  const double u = -(g.mu1 * v * std::sin(xi) + p.p * sy + std::sin(xi) * out.F) / denom;
+  out.tan_delta = sigma * u / vs;
+  return out;
+}
+
+NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double v_star, double omega_star,
+                         std::span<const NeighborObs> neighbors, const CircularNlfcParams& p,
+                         const CircularPhaseGains& g, const VehicleParams& vp) {
+  const double sigma = vp.length;
+  const double v = ego.v;
+  const Polar me = to_polar(ego.x, ego.y, ego.theta);
+  const double r = std::max(me.r, 1e-6);
+  const double e = wrap_pi(me.s - s_d);
+  // interaction terms use the front-axle aura centre
+  const double xf = ego.x + sigma * std::cos(ego.theta);
+  const double yf = ego.y + sigma * std::sin(ego.theta);
+  const double rf = std::hypot(xf, yf);
+  const double phif = std::atan2(yf, xf);
+  const double gamma1 = p.gamma1_0 + p.gamma1_v * v;
+  double phi_sum = 0.0;     // sum V' r_j sin(phi_i - phi_j) / d
+  double lambda_int = 0.0;  // - sum (p (r_i - r_j) + r_j (1 - cos)) V' / d
+  double M = 0.0;           // sum kappa(d) (g2(sin s_j) - g2(sin s_i)), g2 = identity
+  for (const NeighborObs& nb : neighbors) {
+    const double rj = std::hypot(nb.xf, nb.yf);
+    const double phij = std::atan2(nb.yf, nb.xf);
+    const double dphi = wrap_pi(phif - phij);
+    const double dr = rf - rj;
+    const double d = std::sqrt(p.p * dr * dr + 2.0 * rf * rj * (1.0 - std::cos(dphi)));  // (15)
+    if (d < 1e-9) continue;
+    const double vd = nb.weight * potential_derivative(d, gamma1, g.gamma2, p.gamma3);
+    phi_sum += vd * rj * std::sin(dphi) / d;
+    lambda_int -= (p.p * dr + rj * (1.0 - std::cos(dphi))) * vd / d;
+    const double sj = wrap_pi(nb.theta - (phij + 0.5 * kPi));
+    M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - std::sin(me.s));
+  }
+  // (14) Phi; G is off as in the paper
+  const double Phi = rf / omega_star * phi_sum;
+  const double c_max = vp.v_max / (vp.v_max - v_star);
+  // (14) K with the speed gain (docs/decisions.md D3, D4)
+  const double K = p.mu1 + Phi + smooth_ramp(-c_max * Phi, p.epsilon);
+  NlfcOutput out;
+  // (13) with r w*/cos(s) replaced by v*
+  out.F = -K * (v - v_star) - Phi * v_star;
+  const double cs = std::cos(me.s);
+  const double Lambda = (v * cs / r - omega_star) * v * cs / (r * r) + lambda_int;
+  const double ce = std::cos(e);
+  const double gap = barrier_gap(ce, std::cos(deg2rad(g.Theta_deg)));
+  const double a = (p.b - 1.0 / (r * r)) * v * v * std::max(ce, 0.0) + omega_star * v / r + p.A / (gap * gap);
+  // (13) u = v cos(s)/r - (mu sin e + (b F sin e + Lambda) v - M) / a  (paper-notes 3)
+  const double se = std::sin(e);
+  double u = v * cs / r - (g.mu2 * se + (p.b * out.F * se + Lambda) * v - M) / a;
+  if (p.desired_rate_feedforward) u += s_d_rate;  // track a moving s_d (decisions.md D8)
+  out.tan_delta = sigma * u / std::max(v, kSteerSpeedFloor);
+  return out;
+}
+
+namespace {
+
+struct Bound {
+  double value;
+  double clearance;
+};
+
+void tighten_lo(Bound& cur, double value, double clearance) {
+  if (value > cur.value) cur = {value, clearance};
+}
+void tighten_hi(Bound& cur, double value, double clearance) {
+  if (value < cur.value) cur = {value, clearance};
+}
+
+// does the ray from q along h leave the circle member through the mouth?
+bool ray_enters_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
+  const Constraint& circ = grp.member[1];
+  if (circ.kind != Constraint::Kind::InsideCircle) return false;
+  // |q + t h| = R for the smallest t >= 0 (q inside: exactly one positive root)
+  const double b = dot(q, h);
+  const double c = dot(q, q) - circ.radius * circ.radius;
+  const double disc = b * b - c;
+  if (disc < 0.0) return false;
+  const double t = -b + std::sqrt(disc);
+  if (t < 0.0) return false;
+  const Vec2 x = q + t * h;
+  return grp.gate[0].clearance(x) >= 0.0 && grp.gate[1].clearance(x) >= 0.0;
+}
+
+}  // namespace
+
+CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const BoundaryParams& bp,
+                                const BodyOffsets& off) {
+  const double sigma = off.length;
+  const Vec2 p{ego.x, ego.y};
+  const Vec2 h = unit(ego.theta);
+  const Vec2 hn = perp(h);
+  const Vec2 pf = p + sigma * h;
+  Bound lo_h{-1e9, 1e9}, hi_h{1e9, 1e9}, lo_s{-1e9, 1e9}, hi_s{1e9, 1e9};
+  for (int i = 0; i < set.group_count; ++i) {
+    const ConstraintGroup& grp = set.groups[static_cast<size_t>(i)];
+    if (grp.gated && ray_enters_mouth(pf, h, grp)) continue;
+    // reflex corner: the member with the most clearance is the one that binds
+    int best = 0;
+    double gbest = grp.member[0].clearance(pf);
+    for (int m = 1; m < grp.count; ++m) {
+      const double gm = grp.member[static_cast<size_t>(m)].clearance(pf);
+      if (gm > gbest) {
+        gbest = gm;
+        best = m;
+      }
+    }
+    const Constraint& c = grp.member[static_cast<size_t>(best)];
+    const Vec2 grad = c.gradient(pf);
+    // (29)/(33)/(34) in path length on the body front: dg/dl = grad.h + sigma c grad.h_perp >= -kappa g
+    const double A0 = dot(grad, h);
+    const double B = sigma * dot(grad, hn);
+    if (std::abs(B) < 1e-6) continue;
+    const double bound = (-bp.kappa * gbest - A0) / B;
+    if (B > 0.0) {
+      tighten_lo(grp.hard ? lo_h : lo_s, bound, gbest);
+    } else {
+      tighten_hi(grp.hard ? hi_h : hi_s, bound, gbest);
+    }
+  }
+  // road corners passing beside the body: keep them outside its side
+  for (int i = 0; i < set.corner_count; ++i) {
+    const CornerConstraint& cc = set.corners[static_cast<size_t>(i)];
+    const Vec2 rel = cc.q - p;
+    const double l = dot(rel, h);
+    const double e = dot(rel, hn);
+    const double side = 0.5 * off.width + off.margin;
+    if (l <= 1e-3 || l > sigma + 1.0) continue;
+    if (cc.right_side) {
+      if (e >= 0.0 || e < -(side + 3.0)) continue;
+      const double g = -side - e;  // >= 0 while the corner is clear of the right side
+      tighten_lo(lo_h, -bp.kappa * g / l, g);  // dg/dl = l c >= -kappa g
+    } else {
+      if (e <= 0.0 || e > side + 3.0) continue;
+      const double g = e - side;
+      tighten_hi(hi_h, bp.kappa * g / l, g);
+    }
+  }
+  CurvatureBounds out;
+  // note 11: crossing road-edge bounds: the nearer boundary wins
+  if (lo_h.value > hi_h.value) {
+    out.crossed_hard = true;
+    if (lo_h.clearance <= hi_h.clearance) {
+      hi_h.value = lo_h.value;
+    } else {
+      lo_h.value = hi_h.value;
+    }
+  }
+  // corridor bounds act inside the road-edge interval; crossing ones resolved the same way
+  double lo = std::clamp(lo_s.value, lo_h.value, hi_h.value);
+  double hi = std::clamp(hi_s.value, lo_h.value, hi_h.value);
+  if (lo_s.value > hi_h.value || hi_s.value < lo_h.value) out.crossed_soft = true;
+  if (lo > hi) {
+    out.crossed_soft = true;
+    if (lo_s.clearance <= hi_s.clearance) {
+      hi = lo;
+    } else {
+      lo = hi;
+    }
+  }
+  out.lo = lo;
+  out.hi = hi;
+  return out;
+}
+
+}  // namespace lanefree

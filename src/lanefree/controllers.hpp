@@ -1,0 +1,67 @@
+// The vehicle controllers as pure functions of an observation: the straight /
+// skewed NLFC (9)-(12), the circular NLFC (13)-(16) and the lateral boundary
+// controllers (28)-(34). None of them reads the simulator.
+#pragma once
+
+#include <span>
+
+#include "lanefree/corridor.hpp"
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+
+namespace lanefree {
+
+// The ego vehicle's own state (rear-axle midpoint, heading, speed).
+struct EgoObs {
+  double x = 0.0;
+  double y = 0.0;
+  double theta = 0.0;
+  double v = 0.0;
+};
+
+// What the ego knows about a neighbour. The aura is centred on the front axle
+// (Section III.B), so positions are front-axle points.
+struct NeighborObs {
+  double xf = 0.0;
+  double yf = 0.0;
+  double theta = 0.0;
+  double v = 0.0;
+  double weight = 1.0;  // potential amplification (entering-priority policy), 1 by default
+};
+
+struct NlfcOutput {
+  double F = 0.0;        // m/s^2, before limits
+  double tan_delta = 0.0;  // tan of the steering angle, before limits
+};
+
+// (11) derivative of the distance potential
+double potential_derivative(double d, double gamma1, double gamma2, double gamma3);
+// (12) smooth ramp
+double smooth_ramp(double x, double epsilon);
+// (16) orientation viscous kernel
+double viscous_kernel(double d, double q, double lambda);
+
+// (9)-(10) straight NLFC in the skewed frame of the desired orientation theta_d.
+NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
+                         std::span<const NeighborObs> neighbors, const StraightNlfcParams& p,
+                         const StraightPhaseGains& g, const VehicleParams& vp);
+
+// (13)-(16) circular NLFC with s replaced by s - s_d and r w*/cos(s) by v*;
+// s_d_rate (rad/s) is added to the yaw rate when feedforward is on.
+NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double v_star, double omega_star,
+                         std::span<const NeighborObs> neighbors, const CircularNlfcParams& p,
+                         const CircularPhaseGains& g, const VehicleParams& vp);
+
+// Curvature interval allowed by the boundary controllers (1/m; c = tan(delta)/sigma).
+struct CurvatureBounds {
+  double lo = -1e9;
+  double hi = 1e9;
+  bool crossed_hard = false;  // two road-edge bounds crossed (note 11)
+  bool crossed_soft = false;  // corridor bounds crossed or conflicted with road-edge ones
+};
+
+// (29)/(33)/(34) lateral boundary controllers, one per constraint of `set`.
+CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const BoundaryParams& bp,
+                                const BodyOffsets& off);
+
+}  // namespace lanefree

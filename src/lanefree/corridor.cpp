@@ -1,0 +1,263 @@
+#include "lanefree/corridor.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+namespace lanefree {
+
+const char* to_string(OdKind k) {
+  switch (k) {
+    case OdKind::Visible: return "visible";
+    case OdKind::NextBranch: return "next-branch";
+    case OdKind::Invisible: return "invisible";
+  }
+  return "?";
+}
+
+double Constraint::clearance(Vec2 q) const {
+  switch (kind) {
+    case Kind::HalfPlane: return dot(q - p0, nrm);
+    case Kind::InsideCircle: return radius - norm(q);
+    case Kind::OutsideCircle: return norm(q) - radius;
+  }
+  return 0.0;
+}
+
+Vec2 Constraint::gradient(Vec2 q) const {
+  if (kind == Kind::HalfPlane) return nrm;
+  const double r = std::max(norm(q), 1e-9);
+  const Vec2 radial = (1.0 / r) * q;
+  return kind == Kind::InsideCircle ? -1.0 * radial : radial;
+}
+
+namespace {
+
+Constraint half_plane(Vec2 p0, Vec2 nrm) {
+  Constraint c;
+  c.kind = Constraint::Kind::HalfPlane;
+  c.p0 = p0;
+  c.nrm = nrm;
+  return c;
+}
+Constraint circle(Constraint::Kind k, double radius) {
+  Constraint c;
+  c.kind = k;
+  c.radius = radius;
+  return c;
+}
+ConstraintGroup single(Constraint c, bool hard) {
+  ConstraintGroup g;
+  g.member[0] = c;
+  g.count = 1;
+  g.hard = hard;
+  return g;
+}
+ConstraintGroup mouth(Constraint edge, Constraint outer, Constraint median) {
+  ConstraintGroup g;
+  g.member[0] = edge;
+  g.member[1] = outer;
+  g.count = 2;
+  g.hard = true;
+  g.gated = true;
+  g.gate = {edge, median};
+  return g;
+}
+ConstraintGroup either(Constraint a, Constraint b, bool hard) {
+  ConstraintGroup g;
+  g.member[0] = a;
+  g.member[1] = b;
+  g.count = 2;
+  g.hard = hard;
+  return g;
+}
+
+// is there any branch strictly between origin and destination (counter-clockwise)?
+bool is_next_branch(const Roundabout& g, int o, int d) {
+  if (o == d) return false;
+  const double span = wrap_2pi(g.branch(d).angle - g.branch(o).angle);
+  for (int k = 0; k < g.branch_count(); ++k) {
+    if (k == o || k == d) continue;
+    const double a = wrap_2pi(g.branch(k).angle - g.branch(o).angle);
+    if (a > 0.0 && a < span) return false;
+  }
+  return true;
+}
+
+constexpr double kEntryWindow = 25.0 * kPi / 180.0;  // rad, how far the entry mouth matters
+constexpr double kPieceWindow = 5.0 * kPi / 180.0;   // rad, overlap of adjacent boundary pieces
+
+}  // namespace
+
+Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp) {
+  Corridor c;
+  c.origin = origin;
+  c.destination = destination;
+  const Branch& bo = g.branch(origin);
+  const Branch& bd = g.branch(destination);
+  const double R = g.outer_radius();
+  c.total = wrap_2pi(bd.angle - bo.angle);
+  if (c.total <= 1e-12) c.total = kTwoPi;  // U-turn: once around
+  c.exit_total = c.total - (bd.angle - bd.exit_point);
+  c.p_origin = R * bo.a;
+  c.p_dest = R * bd.a;
+  c.phi_b = deg2rad(cp.phi_b_deg);
+  // visible when the chord between the two left-most points clears the island
+  const bool chord_clear = c.total < kPi && R * std::cos(0.5 * c.total) >= g.inner_radius();
+  if (is_next_branch(g, origin, destination)) {
+    c.kind = OdKind::NextBranch;
+    c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
+  } else if (chord_clear) {
+    c.kind = OdKind::Visible;
+    c.chord_nrm = unit(bo.angle + 0.5 * c.total);
+  } else {
+    c.kind = OdKind::Invisible;
+    const double a_j = bd.angle - c.phi_b;
+    c.approach_p0 = g.inner_radius() * unit(a_j);
+    const Vec2 t = c.p_dest - c.approach_p0;
+    Vec2 nrm = (1.0 / norm(t)) * perp(t);
+    const Vec2 probe = R * unit(bd.angle - 0.5 * c.phi_b);
+    if (dot(probe - c.approach_p0, nrm) < 0.0) nrm = -1.0 * nrm;
+    c.approach_nrm = nrm;
+  }
+  return c;
+}
+
+bool Corridor::contains(const Roundabout& g, Vec2 p, double progress) const {
+  const double R = g.outer_radius();
+  const double r = norm(p);
+  if (r > R) {
+    const Branch& bo = g.branch(origin);
+    const Branch& bd = g.branch(destination);
+    const double lo = bo.lateral(p);
+    if (bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width && progress < 0.5 * kPi) return true;
+    const double ld = bd.lateral(p);
+    return bd.along(p) > 0.0 && ld <= 0.0 && ld >= -bd.exit_width && progress > total - 0.5 * kPi;
+  }
+  if (r < g.inner_radius()) return false;
+  if (progress < 0.0 || progress > total) return false;
+  switch (kind) {
+    case OdKind::Visible: return dot(p - p_origin, chord_nrm) >= 0.0;
+    case OdKind::NextBranch: return r >= arc_radius;
+    case OdKind::Invisible:
+      if (progress <= total - phi_b) return true;
+      return dot(p - approach_p0, approach_nrm) >= 0.0;
+  }
+  return false;
+}
+
+std::vector<Vec2> Corridor::inner_polyline(const Roundabout& g, int samples_per_rad) const {
+  const double phi_o = g.branch(origin).angle;
+  std::vector<Vec2> out;
+  auto arc = [&](double radius, double from, double to) {
+    const int n = std::max(2, static_cast<int>((to - from) * samples_per_rad));
+    for (int i = 0; i <= n; ++i) out.push_back(radius * unit(phi_o + from + (to - from) * i / n));
+  };
+  switch (kind) {
+    case OdKind::Visible:
+      out = {p_origin, p_dest};
+      break;
+    case OdKind::NextBranch:
+      out.push_back(p_origin);
+      arc(arc_radius, 0.0, total);
+      out.push_back(p_dest);
+      break;
+    case OdKind::Invisible:
+      out.push_back(p_origin);
+      arc(g.inner_radius(), 0.0, total - phi_b);
+      out.push_back(p_dest);
+      break;
+  }
+  return out;
+}
+
+BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp) {
+  BodyOffsets o;
+  o.margin = bp.margin;
+  o.width = vp.width;
+  o.length = vp.length;
+  // the constrained point is the front of the body axis: the front corners are
+  // w/2 beside it, and for straight edges and the (convex) outer disk the rear
+  // follows from the front (docs/decisions.md, D7)
+  o.line = 0.5 * vp.width + bp.margin;
+  o.outer = 0.5 * vp.width + bp.margin;
+  o.inner_radius = outside_circle_front_radius(g.inner_radius(), o);
+  return o;
+}
+
+double outside_circle_front_radius(double r, const BodyOffsets& o) {
+  // a body side of length sigma dips sigma^2/(8 r) towards the centre between its
+  // ends, and the rear axle cuts inside its front by up to sqrt(rho^2 - sigma^2)
+  const double side = r + 0.5 * o.width + o.margin + o.length * o.length / (8.0 * r);
+  return std::sqrt(side * side + o.length * o.length);
+}
+
+BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
+                         const BodyOffsets& off) {
+  BoundarySet set;
+  const Branch& bo = g.branch(c.origin);
+  const Branch& bd = g.branch(c.destination);
+  const double R = g.outer_radius();
+  const Constraint outer = circle(Constraint::Kind::InsideCircle, R - off.outer);
+  // branch edges and medians, offset into the allowed side
+  const Constraint entry_edge = half_plane((bo.entry_width - off.line) * bo.n, -1.0 * bo.n);
+  const Constraint entry_median = half_plane(off.line * bo.n, bo.n);
+  const Constraint exit_edge = half_plane((-bd.exit_width + off.line) * bd.n, bd.n);
+  const Constraint exit_median = half_plane(-off.line * bd.n, -1.0 * bd.n);
+  const Vec2 q_in = std::sqrt(R * R - bo.entry_width * bo.entry_width) * bo.a + bo.entry_width * bo.n;
+  const Vec2 q_out = std::sqrt(R * R - bd.exit_width * bd.exit_width) * bd.a - bd.exit_width * bd.n;
+
+  const double psi = front_progress;
+  const bool near_entry = zone == Zone::EntryBranch || psi < kEntryWindow;
+  const bool near_exit = zone == Zone::ExitBranch || psi > c.total - kEntryWindow;
+
+  // right side: the road edge, united with the branch edge at each own mouth
+  if (zone == Zone::EntryBranch) {
+    set.add(either(entry_edge, outer, true));
+  } else if (zone == Zone::ExitBranch) {
+    set.add(either(exit_edge, outer, true));
+  } else if (near_entry && near_exit && c.origin != c.destination) {
+    // short OD: both mouths in range; the outer circle is left only through them
+    set.add(either(entry_edge, outer, true));
+    set.add(mouth(exit_edge, outer, exit_median));
+  } else if (near_entry) {
+    set.add(either(entry_edge, outer, true));
+  } else if (near_exit) {
+    set.add(mouth(exit_edge, outer, exit_median));
+  } else {
+    set.add(single(outer, true));
+  }
+  if (near_entry && zone != Zone::ExitBranch) set.add_corner({q_in, true});
+  if (near_exit && zone != Zone::EntryBranch) set.add_corner({q_out, true});
+
+  // left side: the medians at the mouths (body offset), then the OD's inner
+  // corridor boundary, which binds the reference point only (margin offset)
+  if (zone == Zone::ExitBranch) {
+    set.add(single(exit_median, false));
+    return set;
+  }
+  if (zone == Zone::EntryBranch || psi < kEntryWindow) set.add(single(entry_median, false));
+  if (zone == Zone::Ring && psi > c.total - kEntryWindow) set.add(single(exit_median, false));
+  const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
+  const double m = off.margin;
+  switch (c.kind) {
+    case OdKind::Visible:
+      if (zone == Zone::EntryBranch) break;
+      set.add(single(half_plane(c.p_origin + m * c.chord_nrm, c.chord_nrm), false));
+      if (zone == Zone::Ring) set.add(single(island, true));
+      break;
+    case OdKind::NextBranch:
+      if (zone == Zone::EntryBranch) break;
+      set.add(single(circle(Constraint::Kind::OutsideCircle, c.arc_radius + m), false));
+      break;
+    case OdKind::Invisible:
+      if (zone == Zone::EntryBranch) break;
+      if (psi <= c.total - c.phi_b + kPieceWindow) set.add(single(island, true));
+      if (psi >= c.total - c.phi_b - kPieceWindow)
+        set.add(single(half_plane(c.approach_p0 + m * c.approach_nrm, c.approach_nrm), false));
+      break;
+  }
+  return set;
+}
+
+}  // namespace lanefree

@@ -1,0 +1,104 @@
+// OD corridors (Section IV.A) and the boundary primitives that the lateral
+// boundary controllers turn into steering bounds (Section V.A).
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "lanefree/geometry.hpp"
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+
+namespace lanefree {
+
+enum class OdKind { Visible, NextBranch, Invisible };
+const char* to_string(OdKind k);
+
+// A region boundary as seen by one point q: clearance(q) >= 0 inside.
+struct Constraint {
+  enum class Kind { HalfPlane, InsideCircle, OutsideCircle };
+  Kind kind = Kind::HalfPlane;
+  Vec2 p0;             // half-plane: a point of the (offset) line
+  Vec2 nrm;            // half-plane: unit normal pointing into the allowed side
+  double radius = 0;   // circles: offset radius, centre at the origin
+
+  double clearance(Vec2 q) const;
+  Vec2 gradient(Vec2 q) const;  // unit gradient of clearance
+};
+
+// A group is satisfied when ANY of its members is (a reflex corner of the road,
+// e.g. the outer circle united with a branch edge); a set of groups must ALL be.
+struct ConstraintGroup {
+  std::array<Constraint, 2> member{};
+  int count = 0;
+  bool hard = false;  // road edge (keeps the body on the road) vs corridor interior
+  // exit mouth: while the front's heading ray meets the circle member inside the
+  // mouth (both gate half-planes hold at the hit point), the group is waived and
+  // only the corner constraint guards the body (decisions.md D7)
+  bool gated = false;
+  std::array<Constraint, 2> gate{};
+};
+
+// A corner of the road that the body side must pass (point obstacle), e.g. where
+// a branch edge meets the outer circle.
+struct CornerConstraint {
+  Vec2 q;
+  bool right_side = true;  // obstacle expected on the vehicle's right
+};
+
+// Everything the boundary controllers of one vehicle see this step.
+struct BoundarySet {
+  std::array<ConstraintGroup, 8> groups{};
+  int group_count = 0;
+  std::array<CornerConstraint, 2> corners{};
+  int corner_count = 0;
+
+  void add(const ConstraintGroup& g) { groups[static_cast<size_t>(group_count++)] = g; }
+  void add_corner(CornerConstraint c) { corners[static_cast<size_t>(corner_count++)] = c; }
+};
+
+// Where a vehicle is, as far as the corridor is concerned.
+enum class Zone { EntryBranch, Ring, ExitBranch };
+
+struct Corridor {
+  int origin = 0;
+  int destination = 0;
+  OdKind kind = OdKind::Invisible;
+  double total = 0.0;       // rad, counter-clockwise angle from origin axis to destination axis, (0, 2pi]
+  double exit_total = 0.0;  // rad, from origin axis to the destination's exit aim point
+  double phi_b = 0.0;       // rad, invisible ODs: start of the approach line before the exit axis
+  double arc_radius = 0.0;  // m, next-branch ODs: inner arc
+  Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
+  Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
+  Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
+  Vec2 approach_p0;         // invisible: inner point of the approach line
+  Vec2 approach_nrm;        // invisible: normal of the approach line into the corridor
+
+  // Reference point inside the corridor; `progress` is the vehicle's unwrapped
+  // counter-clockwise angle from the origin axis (needed for U-turns).
+  bool contains(const Roundabout& g, Vec2 p, double progress) const;
+  // Inner boundary on the ring as a polyline (for figures).
+  std::vector<Vec2> inner_polyline(const Roundabout& g, int samples_per_rad = 40) const;
+};
+
+Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp);
+
+// Build the constraints the boundary controllers apply to the body's front
+// point (offset so that the whole body stays inside), for a vehicle in `zone`
+// whose front point has unwrapped progress `front_progress` (rad from the origin axis).
+struct BodyOffsets {
+  double line = 0.0;          // m, straight edges: w/2 + margin
+  double outer = 0.0;         // m, outer circle
+  double inner_radius = 0.0;  // m, the offset radius for the island (front-point form)
+  double margin = 0.0;
+  double width = 0.0;
+  double length = 0.0;
+};
+BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp);
+// offset radius the front point must keep from a circle of radius r that the body must stay outside
+double outside_circle_front_radius(double r, const BodyOffsets& o);
+
+BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
+                         const BodyOffsets& off);
+
+}  // namespace lanefree

@@ -1,0 +1,95 @@
+// Immutable roundabout geometry: ring, branches, coordinate transforms and the
+// exact body-on-road test (Sections II.B-C, IV.A).
+//
+// Conventions (right-hand traffic, counter-clockwise circulation): a branch with
+// axis a = (cos phi, sin phi) and left normal n = (-sin phi, cos phi) has its
+// entry half on the counter-clockwise side (0 <= p.n <= entry_width) and its
+// exit half on the clockwise side (-exit_width <= p.n <= 0).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+
+namespace lanefree {
+
+struct Branch {
+  std::string name;
+  double angle = 0.0;  // rad, axis angle
+  Vec2 a;              // axis direction (outbound)
+  Vec2 n;              // left normal of the axis
+  double entry_width = 0.0;
+  double exit_width = 0.0;
+  double length = 0.0;       // m beyond the outer circle
+  double end_along = 0.0;    // m, p.a of the branch end line (outer_radius + length)
+  double entry_corner = 0.0; // rad, polar angle of the entry half's outer corner on the outer circle
+  double exit_corner = 0.0;  // rad, polar angle of the exit half's outer corner on the outer circle
+  double exit_point = 0.0;   // rad, polar angle of the exit half's centre on the outer circle (aim point)
+
+  double along(Vec2 p) const { return dot(p, a); }
+  double lateral(Vec2 p) const { return dot(p, n); }
+};
+
+// (4) polar coordinates of a pose; s is the deviation from the circular angle
+struct Polar {
+  double r = 0.0;
+  double phi = 0.0;
+  double s = 0.0;
+};
+Polar to_polar(double x, double y, double theta);
+
+// (6) skewed coordinates for a path of angle theta_p; xi = theta - theta_p (7)
+struct Skewed {
+  double x = 0.0;
+  double y = 0.0;
+  double xi = 0.0;
+};
+Skewed to_skewed(double x, double y, double theta, double theta_p);
+Vec2 from_skewed(double xs, double ys, double theta_p);
+
+class Roundabout {
+ public:
+  explicit Roundabout(const GeometryDef& def);
+
+  double inner_radius() const { return r_in_; }
+  double outer_radius() const { return r_out_; }
+  int branch_count() const { return static_cast<int>(branches_.size()); }
+  const Branch& branch(int k) const { return branches_[static_cast<size_t>(k)]; }
+  const std::vector<Branch>& branches() const { return branches_; }
+
+  // Branch whose strip (outside the outer circle) contains p, or -1.
+  int branch_at(Vec2 p) const;
+  // Point on the drivable area: ring or a branch strip (strips are open at their far end).
+  bool on_road(Vec2 p) const;
+  // Exact test that the whole body lies on the drivable area, the body shrunk by
+  // `tolerance` on every side first (tolerance = 0: exact).
+  bool body_on_road(const Body& b, double tolerance = 0.0) const;
+  // How far the body reaches off the road (m, 0 when on it): the largest
+  // distance of a body point from the drivable area, measured against the island
+  // and against each gap between branches.
+  double body_offroad_depth(const Body& b) const;
+
+ private:
+  // A convex piece of the area outside the outer circle that is not road: the gap
+  // between two branch mouths is split into pieces, each the intersection of two
+  // half-planes {q : dot(q, n_i) >= c_i} (outside the circle is tested separately).
+  struct GapPiece {
+    Vec2 n1;
+    double c1;
+    Vec2 n2;
+    double c2;
+    bool edge1;  // half-plane 1 is a branch edge (distance to it is distance to road)
+    bool edge2;
+  };
+  double r_in_;
+  double r_out_;
+  std::vector<Branch> branches_;  // in scenario order
+  std::vector<GapPiece> gaps_;
+};
+
+// Distance from point q to a convex polygon (0 when q is inside).
+double point_polygon_distance(Vec2 q, const Vec2* poly, int n);
+
+}  // namespace lanefree

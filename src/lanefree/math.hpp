@@ -1,0 +1,65 @@
+// Small 2-D vector and angle helpers shared by every module.
+#pragma once
+
+#include <cmath>
+#include <numbers>
+
+namespace lanefree {
+
+inline constexpr double kPi = std::numbers::pi;
+inline constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+inline constexpr double deg2rad(double d) { return d * kPi / 180.0; }
+inline constexpr double rad2deg(double r) { return r * 180.0 / kPi; }
+
+struct Vec2 {
+  double x = 0.0;
+  double y = 0.0;
+};
+
+inline constexpr Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
+inline constexpr Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
+inline constexpr Vec2 operator*(double s, Vec2 a) { return {s * a.x, s * a.y}; }
+inline constexpr Vec2 operator*(Vec2 a, double s) { return {s * a.x, s * a.y}; }
+inline constexpr double dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
+inline constexpr double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
+inline double norm(Vec2 a) { return std::hypot(a.x, a.y); }
+inline Vec2 unit(double angle) { return {std::cos(angle), std::sin(angle)}; }
+// left normal of a direction
+inline constexpr Vec2 perp(Vec2 a) { return {-a.y, a.x}; }
+
+// wrap to (-pi, pi]
+inline double wrap_pi(double a) {
+  a = std::fmod(a + kPi, kTwoPi);
+  if (a <= 0.0) a += kTwoPi;
+  return a - kPi;
+}
+// wrap to [0, 2pi)
+inline double wrap_2pi(double a) {
+  a = std::fmod(a, kTwoPi);
+  if (a < 0.0) a += kTwoPi;
+  if (a >= kTwoPi) a -= kTwoPi;
+  return a;
+}
+
+// Oriented rectangle of a vehicle body: rear-edge midpoint p, heading theta;
+// the body spans [0, length] ahead of p and [-width/2, width/2] beside it (eq. 40).
+struct Body {
+  Vec2 p;
+  double theta = 0.0;
+  double length = 4.2;
+  double width = 1.7;
+};
+
+// corners in counter-clockwise order: rear-right, front-right, front-left, rear-left
+inline void body_corners(const Body& b, Vec2 out[4]) {
+  const Vec2 h = unit(b.theta);
+  const Vec2 n = perp(h);
+  const double hw = 0.5 * b.width;
+  out[0] = b.p - hw * n;
+  out[1] = b.p + b.length * h - hw * n;
+  out[2] = b.p + b.length * h + hw * n;
+  out[3] = b.p + hw * n;
+}
+
+}  // namespace lanefree

@@ -1,0 +1,48 @@
+#include "lanefree/orientation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lanefree/math.hpp"
+
+namespace lanefree {
+
+double visibility_threshold(double r, double r_in, double r_out) {
+  r = std::clamp(r, r_in, r_out);
+  // (23) the threshold on the inner circle, (22) plus the tangent angle at radius r
+  return std::acos(r_in / r) + std::acos(r_in / r_out);
+}
+
+double shortest_path_deviation(double r, double phi, double remaining, double r_in, double r_out) {
+  r = std::max(r, r_in);
+  const double phi_e = phi + remaining;
+  double theta;
+  if (remaining <= visibility_threshold(r, r_in, r_out)) {
+    // (25) visible: straight to the exit point
+    theta = std::atan2(r_out * std::sin(phi_e) - r * std::sin(phi), r_out * std::cos(phi_e) - r * std::cos(phi));
+  } else if (r <= r_in * (1.0 + 1e-12)) {
+    // (25) on the inner circle: follow it
+    theta = phi + 0.5 * kPi;
+  } else {
+    // (24)-(25) along the tangent to the inner circle
+    const double t = phi + std::acos(r_in / r);
+    theta = std::atan2(r_in * std::sin(t) - r * std::sin(phi), r_in * std::cos(t) - r * std::cos(phi));
+  }
+  return wrap_pi(theta - (phi + 0.5 * kPi));
+}
+
+double min_deviation(double r, double remaining, double r_out) {
+  // (26) s_MD = atan(-(ln R_out - ln r) / (phi_e - phi))
+  const double lift = std::log(r_out) - std::log(std::min(r, r_out));
+  if (remaining <= 0.0) return lift > 0.0 ? -0.5 * kPi : 0.0;
+  return std::atan(-lift / remaining);
+}
+
+double desired_deviation(double alpha, double r, double phi, double remaining, double r_in,
+                         double r_out) {
+  // (27)
+  return alpha * shortest_path_deviation(r, phi, remaining, r_in, r_out) +
+         (1.0 - alpha) * min_deviation(r, remaining, r_out);
+}
+
+}  // namespace lanefree

@@ -1,0 +1,177 @@
+// Every tunable of the method as plain structs with defaults and units.
+// Defaults are the paper's Appendix E and Section VI.A unless a comment says
+// otherwise; docs/decisions.md gives the reason for every departure.
+// The TOML key of each field is its name, inside the section named above the
+// struct (e.g. [controller.circular] mu1 = 10).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lanefree {
+
+// [[geometry.branches]]
+struct BranchDef {
+  std::string name;          // free text
+  double angle_deg = 0.0;    // axis angle, counter-clockwise from +x
+  double entry_width = 7.0;  // m, inbound half (counter-clockwise side of the axis)
+  double exit_width = 7.0;   // m, outbound half (clockwise side of the axis)
+  double length = 65.0;      // m, from the outer circle along the axis
+};
+
+// [geometry]
+struct GeometryDef {
+  double inner_radius = 46.0;  // m, R_in
+  double outer_radius = 84.0;  // m, R_out
+  std::vector<BranchDef> branches;
+};
+
+// [vehicle]
+struct VehicleParams {
+  double length = 4.2;          // m, sigma (also the wheelbase of the model)
+  double width = 1.7;           // m, w
+  double v_max = 25.0;          // m/s
+  double F_min = -4.0;          // m/s^2
+  double F_max = 0.6;           // m/s^2
+  double delta_max_deg = 50.0;  // deg, steering limit
+};
+
+// [simulation]
+struct SimulationParams {
+  double dt = 0.1;            // s, sampling period T of (8)
+  double duration = 600.0;    // s, hard stop of the run
+  std::uint64_t seed = 1;     // random generator seed (alpha draws, demand)
+  bool stop_on_collision = false;
+  double offroad_tolerance = 0.05;  // m, body-off-road audit tolerance
+};
+
+// [speed]
+struct SpeedParams {
+  double v_star = 12.0;       // m/s, desired speed v*
+  double omega_star = 0.143;  // rad/s, desired angular speed w* (scales Phi, G of (14))
+};
+
+// Gains that change with the phase of the straight NLFC (9).
+struct StraightPhaseGains {
+  double mu1 = 0.3;         // 1/s, orientation gain
+  double mu2 = 0.1;         // 1/s, speed gain
+  double Theta_deg = 10.0;  // deg, max orientation deviation
+};
+
+// [controller.straight] with sub-tables [controller.straight.entering] / .exiting
+struct StraightNlfcParams {
+  double A = 0.5;          // barrier gain of the orientation constraint
+  double epsilon = 0.1;    // epsilon of f (12)
+  double p = 1.5;          // ellipse shape of (10)
+  double gamma1_0 = 0.02;  // gamma1 = gamma1_0 + gamma1_v * v   (11)
+  double gamma1_v = 1.1;
+  double gamma2 = 4.0;  // m
+  double gamma3 = 9.0;  // -
+  StraightPhaseGains entering{0.3, 0.1, 10.0};
+  StraightPhaseGains exiting{3.0, 7.0, 80.0};
+};
+
+struct CircularPhaseGains {
+  double gamma2 = 6.0;      // m
+  double mu2 = 40.0;        // orientation gain (see docs/decisions.md, D3)
+  double Theta_deg = 50.0;  // deg
+};
+
+// [controller.circular] with [controller.circular.rotating] / .entering / .exiting
+struct CircularNlfcParams {
+  double A = 0.005;
+  double b = 1.2;         // 1/m^2, must exceed 1/R_in^2
+  double lambda = 25.0;   // m, range of the viscous term kappa (16)
+  double q = 0.02;        // gain of kappa (16)
+  double epsilon = 0.1;   // of f (12)
+  double p = 3.0;         // ellipse shape of (15)
+  double gamma1_0 = 0.0004;
+  double gamma1_v = 0.03;
+  double gamma3 = 9.0;    // not printed for the circular NLFC (note 5): straight value
+  double mu1 = 10.0;      // 1/s, speed gain (see docs/decisions.md, D3)
+  // add the rate of change of s_d along the path to the yaw rate (an extension;
+  // false gives the paper's law, which assumes a constant s_d; decisions.md D8)
+  bool desired_rate_feedforward = true;
+  CircularPhaseGains rotating{6.0, 40.0, 50.0};
+  CircularPhaseGains entering{3.5, 80.0, 80.0};
+  CircularPhaseGains exiting{3.5, 80.0, 80.0};
+};
+
+// [boundary] lateral boundary controllers (28)-(34). Each acts on the front of
+// the body axis with a first-order approach in path length; as a state feedback
+// on (y - y_d, theta) this is (29) with K(v) = [kappa v / sigma, kappa v + v / sigma]
+// and closed-loop eigenvalues -kappa v and -v / sigma: real and negative at every
+// speed (paper-notes 1; docs/decisions.md D6).
+struct BoundaryParams {
+  double kappa = 0.15;   // 1/m, approach rate of the body front to a boundary per metre driven
+  double margin = 0.10;  // m, extra clearance between body and boundary
+};
+
+// [corridor]
+struct CorridorParams {
+  double phi_b_deg = 30.0;        // deg, invisible-OD approach line (Fig. 5b)
+  double alpha_min = 0.2;         // range of the per-vehicle weight alpha of (27)
+  double alpha_max = 0.55;
+  double next_arc_fraction = 0.5; // next-branch OD: inner arc at R_out - f*(R_out-R_in)
+};
+
+// [density] local density and adaptive desired speed (17)-(20), Appendix C
+struct DensityParams {
+  double L = 80.0;
+  double W = 10.0;
+  double eta = 1.0;
+  double sigma_safety = 3.5;
+  double w_safety = 2.0;
+  double lambda_s = 1.3;
+  double lambda_r = 0.02;
+};
+
+// [safety] longitudinal safety controller (35)-(38), Appendix D
+struct SafetyParams {
+  double w_th = 2.0;
+  double D_s = 7.0;
+  double K1 = 20.0;
+  double K2 = 9.0;
+  double D0_circular = 5.0;
+  double D1_circular = 6.0;
+  double D0_straight = 10.0;
+  double D1_straight = 8.0;
+  double circular_threshold_deg = 10.0;
+};
+
+// [[demand.vehicles]]
+struct VehicleDemand {
+  double release_time = 0.0;  // s
+  int origin = 0;             // branch index
+  int destination = 0;        // branch index
+  std::optional<double> lateral;  // m from the median inside the entry half (0..entry_width)
+  std::optional<double> speed;    // m/s at release
+};
+
+struct DemandDef {
+  std::vector<VehicleDemand> vehicles;
+};
+
+struct Params {
+  VehicleParams vehicle;
+  SimulationParams simulation;
+  SpeedParams speed;
+  StraightNlfcParams straight;
+  CircularNlfcParams circular;
+  BoundaryParams boundary;
+  CorridorParams corridor;
+  DensityParams density;
+  SafetyParams safety;
+};
+
+struct ScenarioDef {
+  std::string name;
+  std::string source_path;  // file it was read from ("" when built in code)
+  GeometryDef geometry;
+  Params params;
+  DemandDef demand;
+};
+
+}  // namespace lanefree

@@ -1,0 +1,212 @@
+#include "lanefree/run.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "lanefree/scenario_io.hpp"
+#include "lanefree/version.hpp"
+
+namespace lanefree {
+
+namespace fs = std::filesystem;
+
+bool audit_passed(const Audit& a) {
+  return a.collision_events == 0 && a.offroad_steps == 0 && a.corridor_violations == 0 &&
+         a.wrong_exits == 0 && a.unfinished == 0 && a.numerical_issues == 0;
+}
+
+nlohmann::json audit_to_json(const Audit& a) {
+  nlohmann::json j;
+  j["passed"] = audit_passed(a);
+  j["collision_events"] = a.collision_events;
+  j["collision_pair_steps"] = a.collision_steps;
+  j["max_overlap_depth_m"] = a.max_overlap_depth;
+  j["first_collision_step"] = a.first_collision_step;
+  j["offroad_vehicle_steps"] = a.offroad_steps;
+  j["max_offroad_depth_m"] = a.max_offroad_depth;
+  j["corridor_violation_vehicle_steps"] = a.corridor_violations;
+  j["wrong_exits"] = a.wrong_exits;
+  j["unfinished_trips"] = a.unfinished;
+  j["not_released_trips"] = a.not_released;
+  j["max_speed_mps"] = a.max_speed;
+  j["min_speed_mps"] = std::isfinite(a.min_speed) ? a.min_speed : 0.0;
+  j["accel_limit_hits"] = a.accel_limit_hits;
+  j["steer_limit_hits"] = a.steer_limit_hits;
+  j["speed_cap_hits"] = a.speed_cap_hits;
+  j["boundary_active_vehicle_steps"] = a.boundary_active;
+  j["bounds_crossed_vehicle_steps"] = a.bounds_crossed;
+  j["stopped_in_step"] = a.stopped_in_step;
+  j["numerical_issues"] = a.numerical_issues;
+  nlohmann::json dev;
+  for (int p = 0; p < 5; ++p) dev[to_string(static_cast<Phase>(p))] = rad2deg(a.max_dev[p]);
+  j["max_orientation_deviation_deg"] = dev;
+  j["orientation_beyond_theta_vehicle_steps"] = a.dev_beyond_theta;
+  j["vehicle_steps"] = a.vehicle_steps;
+  j["neighbor_pairs_evaluated"] = a.neighbor_pairs;
+  return j;
+}
+
+nlohmann::json geometry_to_json(const ScenarioDef& sc) {
+  nlohmann::json j;
+  j["inner_radius"] = sc.geometry.inner_radius;
+  j["outer_radius"] = sc.geometry.outer_radius;
+  j["dt"] = sc.params.simulation.dt;
+  j["vehicle"] = {{"length", sc.params.vehicle.length}, {"width", sc.params.vehicle.width}};
+  nlohmann::json br = nlohmann::json::array();
+  for (const BranchDef& b : sc.geometry.branches)
+    br.push_back({{"name", b.name},
+                  {"angle_deg", b.angle_deg},
+                  {"entry_width", b.entry_width},
+                  {"exit_width", b.exit_width},
+                  {"length", b.length}});
+  j["branches"] = br;
+  return j;
+}
+
+namespace {
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary);
+  f << text;
+  if (!f) throw std::runtime_error("cannot write " + p.string());
+}
+
+std::string fmt_opt(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(); }
+
+nlohmann::json corridors_json(const Model& m) {
+  nlohmann::json arr = nlohmann::json::array();
+  for (const Corridor& c : m.corridors) {
+    nlohmann::json pts = nlohmann::json::array();
+    for (const Vec2& p : c.inner_polyline(m.geometry)) pts.push_back({p.x, p.y});
+    arr.push_back({{"origin", c.origin},
+                   {"destination", c.destination},
+                   {"kind", to_string(c.kind)},
+                   {"total_angle_deg", rad2deg(c.total)},
+                   {"inner", pts}});
+  }
+  return {{"corridors", arr}};
+}
+
+// A directory that becomes out_dir only when everything in it is complete.
+class StagedDir {
+ public:
+  explicit StagedDir(const fs::path& final_dir) : final_(final_dir) {
+    const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
+    fs::create_directories(parent);
+    stage_ = parent / fmt::format(".{}.partial-{}", final_.filename().string(), ::getpid());
+    fs::remove_all(stage_);
+    fs::create_directories(stage_);
+  }
+  ~StagedDir() {
+    std::error_code ec;
+    if (!committed_) fs::remove_all(stage_, ec);
+  }
+  StagedDir(const StagedDir&) = delete;
+  StagedDir& operator=(const StagedDir&) = delete;
+  const fs::path& path() const { return stage_; }
+  void commit() {
+    const fs::path old = final_.string() + fmt::format(".old-{}", ::getpid());
+    std::error_code ec;
+    if (fs::exists(final_)) fs::rename(final_, old);
+    fs::rename(stage_, final_);
+    committed_ = true;
+    fs::remove_all(old, ec);
+  }
+
+ private:
+  fs::path final_;
+  fs::path stage_;
+  bool committed_ = false;
+};
+
+}  // namespace
+
+RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto model = std::make_shared<const Model>(scenario);
+  Simulation sim(model);
+  StagedDir dir(opt.out_dir);
+
+  std::FILE* traj = nullptr;
+  if (opt.write_trajectories) {
+    traj = std::fopen((dir.path() / "trajectories.csv").c_str(), "wb");
+    if (!traj) throw std::runtime_error("cannot write " + (dir.path() / "trajectories.csv").string());
+    std::setvbuf(traj, nullptr, _IOFBF, 1 << 20);
+    std::fputs("t,id,x,y,theta,v,F,delta,phase,s_d,in_corridor,offroad\n", traj);
+  }
+  RunResult res;
+  std::vector<Row> rows;
+  fmt::memory_buffer buf;
+  const double duration = scenario.params.simulation.duration;
+  double next_progress = 0.0;
+  while (!sim.finished()) {
+    if (opt.cancel && opt.cancel->load()) {
+      res.cancelled = true;
+      break;
+    }
+    const double t = sim.time();
+    sim.step(rows);
+    if (traj) {
+      buf.clear();
+      for (const Row& r : rows)
+        fmt::format_to(std::back_inserter(buf), "{:.3f},{},{:.6f},{:.6f},{:.7f},{:.6f},{:.6f},{:.7f},{},{:.6f},{:d},{:.4f}\n",
+                       t, r.id, r.x, r.y, r.theta, r.v, r.F, r.delta, to_string(r.phase), r.s_d,
+                       r.in_corridor ? 1 : 0, r.offroad);
+      std::fwrite(buf.data(), 1, buf.size(), traj);
+    }
+    if (opt.progress && sim.time() >= next_progress) {
+      opt.progress(sim.time(), duration, sim.state().size());
+      next_progress = sim.time() + 1.0;
+    }
+  }
+  if (traj && std::fclose(traj) != 0) throw std::runtime_error("cannot write trajectories.csv");
+  if (res.cancelled) return res;  // the staged directory is removed
+  sim.finalize();
+
+  // trips.csv
+  std::string trips = "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,corridor_violation_steps,offroad_steps\n";
+  for (const Trip& t : sim.trips()) {
+    const double tt = std::isfinite(t.exit_time) ? t.exit_time - t.release_time : NAN;
+    trips += fmt::format("{},{},{},{:.3f},{},{},{},{:.3f},{:.6f},{},{}\n", t.id, t.origin, t.destination, t.release_time,
+                         fmt_opt(t.exit_time), t.exit_branch >= 0 ? std::to_string(t.exit_branch) : "",
+                         fmt_opt(tt), t.distance, t.alpha, t.corridor_violations, t.offroad_steps);
+    res.exited += t.exit_branch >= 0;
+  }
+  write_text(dir.path() / "trips.csv", trips);
+  write_text(dir.path() / "geometry.json", geometry_to_json(scenario).dump(2) + "\n");
+  write_text(dir.path() / "corridors.json", corridors_json(*model).dump() + "\n");
+
+  const auto t1 = std::chrono::steady_clock::now();
+  res.audit = sim.audit();
+  res.wall_seconds = std::chrono::duration<double>(t1 - t0).count();
+  res.simulated_seconds = sim.time();
+  res.trips = static_cast<std::int64_t>(sim.trips().size());
+  nlohmann::json s;
+  s["lanefree_version"] = kVersion;
+  s["scenario"] = scenario.name;
+  s["scenario_file"] = scenario.source_path;
+  s["seed"] = scenario.params.simulation.seed;
+  s["simulated_time_s"] = res.simulated_seconds;
+  s["trips"] = res.trips;
+  s["exited"] = res.exited;
+  s["audit"] = audit_to_json(res.audit);
+  s["parameters"] = scenario_to_json(scenario);
+  res.summary = s;
+  // wall time is the one non-deterministic value: kept apart so that the rest compares byte for byte
+  nlohmann::json out = s;
+  out["timing"] = {{"wall_time_s", res.wall_seconds},
+                   {"real_time_factor", res.wall_seconds > 0 ? res.simulated_seconds / res.wall_seconds : 0.0}};
+  write_text(dir.path() / "summary.json", out.dump(2) + "\n");
+  dir.commit();
+  return res;
+}
+
+}  // namespace lanefree

@@ -1,0 +1,46 @@
+// Running a scenario to completion and writing its run directory atomically:
+// trajectories.csv, trips.csv, geometry.json, corridors.json, summary.json.
+// Column and key meanings are documented in docs/outputs.md.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "lanefree/params.hpp"
+#include "lanefree/simulation.hpp"
+
+namespace lanefree {
+
+struct RunOptions {
+  std::string out_dir;                          // final run directory
+  bool write_trajectories = true;
+  const std::atomic<bool>* cancel = nullptr;    // set asynchronously to abandon the run
+  // progress callback: (simulated time, duration, vehicles on the network)
+  std::function<void(double, double, size_t)> progress;
+};
+
+struct RunResult {
+  Audit audit;
+  double wall_seconds = 0.0;
+  double simulated_seconds = 0.0;
+  std::int64_t trips = 0;
+  std::int64_t exited = 0;
+  nlohmann::json summary;
+  bool cancelled = false;
+};
+
+// Whether the audit shows the physical bar: no collision, no body off the road,
+// no reference point out of its corridor, no wrong exit, every trip out.
+bool audit_passed(const Audit& a);
+
+// Runs the scenario; on success the run directory holds complete files, on
+// failure or cancellation nothing is left under out_dir (a previous run there is kept).
+RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& options);
+
+nlohmann::json audit_to_json(const Audit& a);
+nlohmann::json geometry_to_json(const ScenarioDef& scenario);
+
+}  // namespace lanefree

@@ -1,0 +1,963 @@
+// Scenario loading: TOML text -> overrides merged -> decoded (types, unknown
+// keys) -> validated (ranges, cross-field constraints, geometry) -> demand.
+// Every failure is one ScenarioError naming where, which key and what was
+// expected. Field names live once, in the *_fields lists below, shared by the
+// decoder and the JSON writer so the two cannot drift apart.
+#include "lanefree/scenario_io.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <tuple>
+#include <utility>
+
+// debian ships toml++ 3.3 with only toml.h; newer releases also have toml.hpp
+#if __has_include(<toml++/toml.hpp>)
+#include <toml++/toml.hpp>
+#else
+#include <toml++/toml.h>
+#endif
+
+#include "lanefree/math.hpp"
+
+namespace lanefree {
+namespace {
+
+// ---------------------------------------------------------------------------
+// field lists, shared by decoding and JSON output (P may be const)
+
+template <class P, class F>
+void vehicle_fields(P& p, F& f) {
+  f("length", p.length);
+  f("width", p.width);
+  f("v_max", p.v_max);
+  f("F_min", p.F_min);
+  f("F_max", p.F_max);
+  f("delta_max_deg", p.delta_max_deg);
+}
+
+template <class P, class F>
+void simulation_fields(P& p, F& f) {
+  f("dt", p.dt);
+  f("duration", p.duration);
+  f("seed", p.seed);
+  f("stop_on_collision", p.stop_on_collision);
+  f("offroad_tolerance", p.offroad_tolerance);
+}
+
+template <class P, class F>
+void speed_fields(P& p, F& f) {
+  f("v_star", p.v_star);
+  f("omega_star", p.omega_star);
+}
+
+template <class P, class F>
+void straight_phase_fields(P& p, F& f) {
+  f("mu1", p.mu1);
+  f("mu2", p.mu2);
+  f("Theta_deg", p.Theta_deg);
+}
+
+template <class P, class F>
+void straight_fields(P& p, F& f) {
+  f("A", p.A);
+  f("epsilon", p.epsilon);
+  f("p", p.p);
+  f("gamma1_0", p.gamma1_0);
+  f("gamma1_v", p.gamma1_v);
+  f("gamma2", p.gamma2);
+  f("gamma3", p.gamma3);
+  f.table("entering", [&](auto& g) { straight_phase_fields(p.entering, g); });
+  f.table("exiting", [&](auto& g) { straight_phase_fields(p.exiting, g); });
+}
+
+template <class P, class F>
+void circular_phase_fields(P& p, F& f) {
+  f("gamma2", p.gamma2);
+  f("mu2", p.mu2);
+  f("Theta_deg", p.Theta_deg);
+}
+
+template <class P, class F>
+void circular_fields(P& p, F& f) {
+  f("A", p.A);
+  f("b", p.b);
+  f("lambda", p.lambda);
+  f("q", p.q);
+  f("epsilon", p.epsilon);
+  f("p", p.p);
+  f("gamma1_0", p.gamma1_0);
+  f("gamma1_v", p.gamma1_v);
+  f("gamma3", p.gamma3);
+  f("mu1", p.mu1);
+  f("desired_rate_feedforward", p.desired_rate_feedforward);
+  f.table("rotating", [&](auto& g) { circular_phase_fields(p.rotating, g); });
+  f.table("entering", [&](auto& g) { circular_phase_fields(p.entering, g); });
+  f.table("exiting", [&](auto& g) { circular_phase_fields(p.exiting, g); });
+}
+
+template <class P, class F>
+void boundary_fields(P& p, F& f) {
+  f("kappa", p.kappa);
+  f("margin", p.margin);
+}
+
+template <class P, class F>
+void corridor_fields(P& p, F& f) {
+  f("phi_b_deg", p.phi_b_deg);
+  f("alpha_min", p.alpha_min);
+  f("alpha_max", p.alpha_max);
+  f("next_arc_fraction", p.next_arc_fraction);
+}
+
+template <class P, class F>
+void density_fields(P& p, F& f) {
+  f("L", p.L);
+  f("W", p.W);
+  f("eta", p.eta);
+  f("sigma_safety", p.sigma_safety);
+  f("w_safety", p.w_safety);
+  f("lambda_s", p.lambda_s);
+  f("lambda_r", p.lambda_r);
+}
+
+template <class P, class F>
+void safety_fields(P& p, F& f) {
+  f("w_th", p.w_th);
+  f("D_s", p.D_s);
+  f("K1", p.K1);
+  f("K2", p.K2);
+  f("D0_circular", p.D0_circular);
+  f("D1_circular", p.D1_circular);
+  f("D0_straight", p.D0_straight);
+  f("D1_straight", p.D1_straight);
+  f("circular_threshold_deg", p.circular_threshold_deg);
+}
+
+// the parameter sections of the root table, in file order
+template <class P, class F>
+void param_sections(P& p, F& f) {
+  f.table("vehicle", [&](auto& g) { vehicle_fields(p.vehicle, g); });
+  f.table("simulation", [&](auto& g) { simulation_fields(p.simulation, g); });
+  f.table("speed", [&](auto& g) { speed_fields(p.speed, g); });
+  f.table("controller", [&](auto& g) {
+    g.table("straight", [&](auto& h) { straight_fields(p.straight, h); });
+    g.table("circular", [&](auto& h) { circular_fields(p.circular, h); });
+  });
+  f.table("boundary", [&](auto& g) { boundary_fields(p.boundary, g); });
+  f.table("corridor", [&](auto& g) { corridor_fields(p.corridor, g); });
+  f.table("density", [&](auto& g) { density_fields(p.density, g); });
+  f.table("safety", [&](auto& g) { safety_fields(p.safety, g); });
+}
+
+template <class P, class F>
+void branch_fields(P& p, F& f) {
+  f("name", p.name);
+  f("angle_deg", p.angle_deg);
+  f("entry_width", p.entry_width);
+  f("exit_width", p.exit_width);
+  f("length", p.length);
+}
+
+// ---------------------------------------------------------------------------
+// message helpers
+
+std::string num(double v) { return fmt::format("{}", v); }
+
+// short form for derived bounds (1/length, acos(...)) that have long expansions
+std::string approx(double v) { return fmt::format("{:.4g}", v); }
+
+// user text inside a message: bounded and on one line
+std::string quote_text(std::string_view s) {
+  constexpr std::size_t max_len = 40;
+  std::string out;
+  for (char c : s) {
+    if (out.size() >= max_len) {
+      // do not cut a utf-8 sequence in half
+      while (!out.empty() && (static_cast<unsigned char>(out.back()) & 0xC0U) == 0x80U)
+        out.pop_back();
+      if (!out.empty() && (static_cast<unsigned char>(out.back()) & 0x80U) != 0U) out.pop_back();
+      out += "...";
+      break;
+    }
+    out += (static_cast<unsigned char>(c) < 0x20U) ? ' ' : c;
+  }
+  return "\"" + out + "\"";
+}
+
+std::string describe(const toml::node& n) {
+  if (const auto* s = n.as_string()) return quote_text(s->get());
+  if (const auto* i = n.as_integer()) return fmt::format("{}", i->get());
+  if (const auto* f = n.as_floating_point()) return num(f->get());
+  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  if (n.is_table()) return "a table";
+  if (n.is_array()) return "an array";
+  if (n.is_date()) return "a date";
+  if (n.is_time()) return "a time";
+  if (n.is_date_time()) return "a date-time";
+  return "an unsupported value";
+}
+
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+std::string branch_label(const std::vector<BranchDef>& branches, std::size_t i) {
+  if (branches[i].name.empty()) return fmt::format("branch {}", i);
+  return fmt::format("branch {} {}", i, quote_text(branches[i].name));
+}
+
+std::string index_key(std::string_view array_key, std::size_t i) {
+  return fmt::format("{}[{}]", array_key, i);
+}
+
+// ---------------------------------------------------------------------------
+// where each key came from: file position, or the --set that put it there
+
+class Context {
+ public:
+  explicit Context(std::string source) : source_(std::move(source)) {}
+
+  const std::string& source() const { return source_; }
+
+  void record(const std::string& key, const toml::node* node) { nodes_[key] = node; }
+  bool has(const std::string& key) const { return nodes_.count(key) > 0; }
+
+  void mark_override(const toml::node* node, const std::string& label) {
+    overridden_[node] = label;
+    labels_.insert(label);
+  }
+  void note_label(const std::string& label) { labels_.insert(label); }
+
+  // a replaced subtree must not leave stale addresses behind
+  void forget(const toml::node& node) {
+    overridden_.erase(&node);
+    if (const auto* t = node.as_table()) {
+      for (auto&& [k, child] : *t) forget(child);
+    } else if (const auto* a = node.as_array()) {
+      for (const auto& child : *a) forget(child);
+    }
+  }
+
+  std::optional<std::string> override_label(const toml::node& node) const {
+    if (auto it = overridden_.find(&node); it != overridden_.end()) return it->second;
+    // nodes inside an inline-table override carry the label as their source path
+    const auto& path = node.source().path;
+    if (path && labels_.count(*path) > 0) return *path;
+    return std::nullopt;
+  }
+
+  std::string where(const toml::node& node) const {
+    if (auto label = override_label(node)) return *label;
+    const auto& b = node.source().begin;
+    if (b.line == 0) return source_;
+    return fmt::format("{}:{}:{}", source_, b.line, b.column);
+  }
+
+  // position of the key, or of the closest enclosing table that exists
+  std::string where_key(std::string key) const {
+    while (true) {
+      if (auto it = nodes_.find(key); it != nodes_.end()) return where(*it->second);
+      if (key.empty()) return source_;
+      const auto cut = key.find_last_of(".[");
+      key = (cut == std::string::npos) ? std::string() : key.substr(0, cut);
+    }
+  }
+
+  // for errors that involve several keys: a --set among them is the likely
+  // culprit; otherwise the first key present (tables are listed first)
+  std::string where_any(const std::vector<std::string>& keys) const {
+    for (const auto& k : keys) {
+      if (auto it = nodes_.find(k); it != nodes_.end()) {
+        if (auto label = override_label(*it->second)) return *label;
+      }
+    }
+    for (const auto& k : keys) {
+      if (auto it = nodes_.find(k); it != nodes_.end()) return where(*it->second);
+    }
+    return where_key(keys.front());
+  }
+
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw ScenarioError(fmt::format("{}: {}", where, what));
+  }
+
+  [[noreturn]] void wrong(const std::string& key, const toml::node& n,
+                          std::string_view expected) const {
+    fail(where(n), fmt::format("key '{}': expected {}, got {}", key, expected, describe(n)));
+  }
+
+ private:
+  std::string source_;
+  std::map<std::string, const toml::node*> nodes_;       // key path -> node
+  std::map<const toml::node*, std::string> overridden_;  // node -> "--set key"
+  std::set<std::string> labels_;
+};
+
+double to_number(const Context& ctx, const std::string& key, const toml::node& n) {
+  double v = 0.0;
+  if (const auto* i = n.as_integer()) {
+    v = static_cast<double>(i->get());
+  } else if (const auto* f = n.as_floating_point()) {
+    v = f->get();
+  } else {
+    ctx.wrong(key, n, "a number");
+  }
+  if (!std::isfinite(v)) ctx.wrong(key, n, "a finite number");
+  return v;
+}
+
+// ---------------------------------------------------------------------------
+// decoding one table: reads the keys it is asked for, rejects the others
+
+class TableReader {
+ public:
+  TableReader(Context& ctx, const toml::table* table, std::string path)
+      : ctx_(ctx), table_(table), path_(std::move(path)) {}
+
+  std::string key_path(std::string_view key) const {
+    return path_.empty() ? std::string(key) : fmt::format("{}.{}", path_, key);
+  }
+
+  // marks the key as known; the node, or null when the key is absent
+  const toml::node* take(std::string_view key) {
+    known_.emplace_back(key);
+    if (table_ == nullptr) return nullptr;
+    const toml::node* n = table_->get(key);
+    if (n != nullptr) ctx_.record(key_path(key), n);
+    return n;
+  }
+
+  void operator()(std::string_view key, double& out) {
+    if (const auto* n = take(key)) out = to_number(ctx_, key_path(key), *n);
+  }
+
+  void operator()(std::string_view key, std::uint64_t& out) {
+    const auto* n = take(key);
+    if (n == nullptr) return;
+    const auto* i = n->as_integer();
+    if (i == nullptr || i->get() < 0) ctx_.wrong(key_path(key), *n, "an integer >= 0");
+    out = static_cast<std::uint64_t>(i->get());
+  }
+
+  void operator()(std::string_view key, bool& out) {
+    const auto* n = take(key);
+    if (n == nullptr) return;
+    const auto* b = n->as_boolean();
+    if (b == nullptr) ctx_.wrong(key_path(key), *n, "true or false");
+    out = b->get();
+  }
+
+  void operator()(std::string_view key, std::string& out) {
+    const auto* n = take(key);
+    if (n == nullptr) return;
+    const auto* s = n->as_string();
+    if (s == nullptr) ctx_.wrong(key_path(key), *n, "a string");
+    out = s->get();
+  }
+
+  std::optional<double> optional_number(std::string_view key) {
+    if (const auto* n = take(key)) return to_number(ctx_, key_path(key), *n);
+    return std::nullopt;
+  }
+
+  // an absent sub-table reads as all defaults
+  template <class Fn>
+  void table(std::string_view key, Fn&& fn) {
+    const toml::node* n = take(key);
+    const toml::table* t = nullptr;
+    if (n != nullptr) {
+      t = n->as_table();
+      if (t == nullptr) ctx_.wrong(key_path(key), *n, "a table");
+    }
+    TableReader sub(ctx_, t, key_path(key));
+    std::forward<Fn>(fn)(sub);
+    sub.finish();
+  }
+
+  // the elements of an array of tables, each read by fn(reader, index)
+  template <class Fn>
+  void array_of_tables(std::string_view key, Fn&& fn) {
+    const toml::node* n = take(key);
+    if (n == nullptr) return;
+    const auto* arr = n->as_array();
+    if (arr == nullptr) ctx_.wrong(key_path(key), *n, "an array of tables");
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::node& elem = *arr->get(i);
+      const std::string elem_key = index_key(key_path(key), i);
+      const auto* t = elem.as_table();
+      if (t == nullptr) ctx_.wrong(elem_key, elem, "a table");
+      ctx_.record(elem_key, t);
+      TableReader sub(ctx_, t, elem_key);
+      fn(sub, i);
+      sub.finish();
+    }
+  }
+
+  // any key not asked for is a typo or a parameter that does not exist
+  void finish() const {
+    if (table_ == nullptr) return;
+    const toml::key* first = nullptr;
+    const toml::node* first_node = nullptr;
+    // file keys in file order, then those a --set added
+    auto order = [&](const toml::key& k, const toml::node& n) {
+      const auto& b = k.source().begin;
+      return std::make_tuple(ctx_.override_label(n).has_value(), b.line, b.column);
+    };
+    for (auto&& [k, n] : *table_) {
+      if (std::find(known_.begin(), known_.end(), k.str()) != known_.end()) continue;
+      if (first == nullptr || order(k, n) < order(*first, *first_node)) {
+        first = &k;
+        first_node = &n;
+      }
+    }
+    if (first == nullptr) return;
+    // point at the key itself rather than at its value
+    std::string where = ctx_.where(*first_node);
+    if (!ctx_.override_label(*first_node) && first->source().begin.line > 0) {
+      where = fmt::format("{}:{}:{}", ctx_.source(), first->source().begin.line,
+                          first->source().begin.column);
+    }
+    const std::string section = path_.empty() ? "the top level" : fmt::format("[{}]", path_);
+    ctx_.fail(where, fmt::format("unknown key '{}': expected one of the keys of {}: {}",
+                                 key_path(first->str()), section, join(known_)));
+  }
+
+ private:
+  Context& ctx_;
+  const toml::table* table_;
+  std::string path_;
+  std::vector<std::string> known_;
+};
+
+// ---------------------------------------------------------------------------
+// --set overrides
+
+std::string trim(std::string_view s) {
+  const auto* ws = " \t\r\n";
+  const auto b = s.find_first_not_of(ws);
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(ws);
+  return std::string(s.substr(b, e - b + 1));
+}
+
+struct KeySegment {
+  std::string name;
+  std::optional<std::size_t> index;  // name[i] picks an element of an array of tables
+};
+
+bool bare_key_char(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '-';
+}
+
+std::optional<std::vector<KeySegment>> split_key(const std::string& key) {
+  std::vector<KeySegment> segments;
+  std::size_t pos = 0;
+  while (true) {
+    const auto dot = key.find('.', pos);
+    std::string part = key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
+    KeySegment seg;
+    if (const auto br = part.find('['); br != std::string::npos) {
+      if (part.back() != ']' || br + 2 > part.size() - 1) return std::nullopt;
+      const std::string digits = part.substr(br + 1, part.size() - br - 2);
+      if (digits.empty() || digits.size() > 9 ||
+          !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+        return std::nullopt;
+      }
+      seg.index = static_cast<std::size_t>(std::stoul(digits));
+      part.resize(br);
+    }
+    if (part.empty() || !std::all_of(part.begin(), part.end(), bare_key_char)) return std::nullopt;
+    seg.name = std::move(part);
+    segments.push_back(std::move(seg));
+    if (dot == std::string::npos) break;
+    pos = dot + 1;
+  }
+  return segments;
+}
+
+void apply_override(toml::table& root, const std::string& text, Context& ctx) {
+  const auto eq = text.find('=');
+  const std::string key = trim(std::string_view(text).substr(0, eq));
+  const std::string label = fmt::format("--set {}", key.empty() ? trim(text) : key);
+  if (eq == std::string::npos || key.empty()) {
+    ctx.fail(label, fmt::format("expected key=value (e.g. controller.circular.mu1=12), got {}",
+                                quote_text(text)));
+  }
+  const auto segments = split_key(key);
+  if (!segments || segments->back().index) {
+    ctx.fail(label, fmt::format("expected a dotted key such as controller.circular.mu1 or "
+                                "geometry.branches[0].entry_width, got {}",
+                                quote_text(key)));
+  }
+  const std::string value = trim(std::string_view(text).substr(eq + 1));
+  ctx.note_label(label);
+
+  // the value is parsed as TOML, so 12, 2.5, true, "text", [..], {..} all work
+  toml::table doc;
+  try {
+    doc = toml::parse("v = " + value, label);
+  } catch (const toml::parse_error&) {
+    doc = toml::table{};
+  }
+  toml::node* parsed = doc.get("v");
+  if (parsed == nullptr || doc.size() != 1 || value.empty()) {
+    ctx.fail(label,
+             fmt::format("key '{}': expected a TOML value (a number, true/false, or a quoted "
+                         "string), got {}",
+                         key, quote_text(value)));
+  }
+
+  toml::table* t = &root;
+  std::string prefix;
+  for (std::size_t s = 0; s + 1 < segments->size(); ++s) {
+    const KeySegment& seg = (*segments)[s];
+    prefix += (prefix.empty() ? "" : ".") + seg.name;
+    toml::node* n = t->get(seg.name);
+    if (n == nullptr) {
+      if (seg.index)
+        ctx.fail(label, fmt::format("key '{}': expected an existing array of tables, got nothing",
+                                    prefix));
+      auto [it, inserted] = t->insert(seg.name, toml::table{});
+      n = &it->second;
+      ctx.mark_override(n, label);
+    }
+    if (seg.index) {
+      auto* arr = n->as_array();
+      if (arr == nullptr || *seg.index >= arr->size()) {
+        ctx.fail(label,
+                 fmt::format(
+                     "key '{}': expected an array with an element [{}], got {}", prefix, *seg.index,
+                     arr == nullptr ? describe(*n) : fmt::format("{} elements", arr->size())));
+      }
+      prefix = index_key(prefix, *seg.index);
+      n = arr->get(*seg.index);
+    }
+    t = n->as_table();
+    if (t == nullptr)
+      ctx.fail(label, fmt::format("key '{}': expected a table, got {}", prefix, describe(*n)));
+  }
+
+  const std::string& last = segments->back().name;
+  if (const toml::node* old = t->get(last)) ctx.forget(*old);
+  parsed->visit([&](auto& v) { t->insert_or_assign(last, std::move(v)); });
+  ctx.mark_override(t->get(last), label);
+}
+
+// ---------------------------------------------------------------------------
+// validation: ranges and cross-field constraints, after decoding
+
+class Checker {
+ public:
+  explicit Checker(const Context& ctx) : ctx_(ctx) {}
+
+  std::string got(const std::string& key, double v) const {
+    return ctx_.has(key) ? num(v) : num(v) + " (the default)";
+  }
+
+  // where: keys whose position may be shown (the first present wins, a --set first)
+  void require(bool ok, const std::string& key, double v, std::string_view expected,
+               std::vector<std::string> where = {}) const {
+    if (ok) return;
+    if (where.empty()) where.push_back(key);
+    ctx_.fail(ctx_.where_any(where),
+              fmt::format("key '{}': expected {}, got {}", key, expected, got(key, v)));
+  }
+
+  void positive(const std::string& key, double v) const {
+    require(v > 0.0, key, v, "a number > 0");
+  }
+  void non_negative(const std::string& key, double v) const {
+    require(v >= 0.0, key, v, "a number >= 0");
+  }
+  void at_least(const std::string& key, double v, double lo) const {
+    require(v >= lo, key, v, fmt::format("a number >= {}", num(lo)));
+  }
+  void open(const std::string& key, double v, double lo, double hi) const {
+    require(v > lo && v < hi, key, v, fmt::format("a number in ({}, {})", num(lo), num(hi)));
+  }
+  void closed(const std::string& key, double v, double lo, double hi) const {
+    require(v >= lo && v <= hi, key, v, fmt::format("a number in [{}, {}]", num(lo), num(hi)));
+  }
+
+ private:
+  const Context& ctx_;
+};
+
+void check_radii(const Checker& c, const GeometryDef& g) {
+  c.positive("geometry.inner_radius", g.inner_radius);
+  c.positive("geometry.outer_radius", g.outer_radius);
+  c.require(g.inner_radius < g.outer_radius, "geometry.inner_radius", g.inner_radius,
+            fmt::format("a number < geometry.outer_radius ({})", num(g.outer_radius)),
+            {"geometry", "geometry.inner_radius", "geometry.outer_radius"});
+}
+
+void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
+  const auto& v = p.vehicle;
+  c.positive("vehicle.length", v.length);
+  c.positive("vehicle.width", v.width);
+  c.positive("vehicle.v_max", v.v_max);
+  c.require(v.F_min < 0.0, "vehicle.F_min", v.F_min, "a number < 0");
+  c.require(v.F_max > 0.0, "vehicle.F_max", v.F_max, "a number > 0");
+  c.open("vehicle.delta_max_deg", v.delta_max_deg, 0.0, 90.0);
+
+  const auto& s = p.simulation;
+  c.positive("simulation.dt", s.dt);
+  c.positive("simulation.duration", s.duration);
+  c.non_negative("simulation.offroad_tolerance", s.offroad_tolerance);
+
+  // the ring speed tracking works on (v - v*), so v* must be reachable
+  c.require(p.speed.v_star > 0.0 && p.speed.v_star < v.v_max, "speed.v_star", p.speed.v_star,
+            fmt::format("a number in (0, vehicle.v_max = {})", num(v.v_max)),
+            {"speed.v_star", "vehicle.v_max"});
+  c.positive("speed.omega_star", p.speed.omega_star);
+
+  const auto& st = p.straight;
+  const std::string sk = "controller.straight.";
+  c.positive(sk + "A", st.A);
+  c.positive(sk + "epsilon", st.epsilon);
+  c.at_least(sk + "p", st.p, 1.0);
+  c.non_negative(sk + "gamma1_0", st.gamma1_0);
+  c.non_negative(sk + "gamma1_v", st.gamma1_v);
+  c.positive(sk + "gamma2", st.gamma2);
+  for (const auto& [phase, gains] :
+       {std::pair{"entering", &st.entering}, std::pair{"exiting", &st.exiting}}) {
+    const std::string k = sk + phase + ".";
+    c.positive(k + "mu1", gains->mu1);
+    c.positive(k + "mu2", gains->mu2);
+    c.open(k + "Theta_deg", gains->Theta_deg, 0.0, 90.0);
+  }
+
+  const auto& ci = p.circular;
+  const std::string ck = "controller.circular.";
+  c.positive(ck + "A", ci.A);
+  const double b_min = 1.0 / (g.inner_radius * g.inner_radius);
+  c.require(ci.b > b_min, ck + "b", ci.b,
+            fmt::format("a number > 1/geometry.inner_radius^2 = {}", approx(b_min)),
+            {ck + "b", "geometry.inner_radius"});
+  c.positive(ck + "lambda", ci.lambda);
+  c.non_negative(ck + "q", ci.q);
+  c.positive(ck + "epsilon", ci.epsilon);
+  c.at_least(ck + "p", ci.p, 1.0);
+  c.non_negative(ck + "gamma1_0", ci.gamma1_0);
+  c.non_negative(ck + "gamma1_v", ci.gamma1_v);
+  c.positive(ck + "mu1", ci.mu1);
+  for (const auto& [phase, gains] :
+       {std::pair{"rotating", &ci.rotating}, std::pair{"entering", &ci.entering},
+        std::pair{"exiting", &ci.exiting}}) {
+    const std::string k = ck + phase + ".";
+    c.positive(k + "gamma2", gains->gamma2);
+    c.positive(k + "mu2", gains->mu2);
+    c.open(k + "Theta_deg", gains->Theta_deg, 0.0, 90.0);
+  }
+
+  const auto& bd = p.boundary;
+  c.positive("boundary.kappa", bd.kappa);
+  // the body front leads the reference point by one length: sigma*kappa < 1
+  // keeps it from overshooting the boundary it converges to
+  c.require(v.length * bd.kappa < 1.0, "boundary.kappa", bd.kappa,
+            fmt::format("a number < 1/vehicle.length = {} (so the front of the body cannot "
+                        "overshoot a boundary)",
+                        approx(1.0 / v.length)),
+            {"boundary.kappa", "vehicle.length"});
+  c.non_negative("boundary.margin", bd.margin);
+
+  const auto& co = p.corridor;
+  // the approach line at phi_b must leave the inner circle outward
+  const double phi_max = rad2deg(std::acos(g.inner_radius / g.outer_radius));
+  c.require(
+      co.phi_b_deg > 0.0 && co.phi_b_deg < phi_max, "corridor.phi_b_deg", co.phi_b_deg,
+      fmt::format("a number in (0, acos(inner_radius/outer_radius) = {} deg)", approx(phi_max)),
+      {"corridor.phi_b_deg", "geometry.inner_radius", "geometry.outer_radius"});
+  c.closed("corridor.alpha_min", co.alpha_min, 0.0, 1.0);
+  c.closed("corridor.alpha_max", co.alpha_max, 0.0, 1.0);
+  c.require(co.alpha_min <= co.alpha_max, "corridor.alpha_min", co.alpha_min,
+            fmt::format("a number <= corridor.alpha_max ({})", num(co.alpha_max)),
+            {"corridor.alpha_min", "corridor.alpha_max"});
+  c.open("corridor.next_arc_fraction", co.next_arc_fraction, 0.0, 1.0);
+
+  const auto& d = p.density;
+  c.positive("density.L", d.L);
+  c.positive("density.W", d.W);
+  c.closed("density.eta", d.eta, 0.0, 1.0);
+  c.positive("density.sigma_safety", d.sigma_safety);
+  c.positive("density.w_safety", d.w_safety);
+  c.positive("density.lambda_s", d.lambda_s);
+  c.positive("density.lambda_r", d.lambda_r);
+
+  const auto& sf = p.safety;
+  c.positive("safety.w_th", sf.w_th);
+  c.positive("safety.D_s", sf.D_s);
+  c.positive("safety.K1", sf.K1);
+  c.positive("safety.K2", sf.K2);
+  c.positive("safety.D0_circular", sf.D0_circular);
+  c.positive("safety.D1_circular", sf.D1_circular);
+  c.positive("safety.D0_straight", sf.D0_straight);
+  c.positive("safety.D1_straight", sf.D1_straight);
+  c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
+}
+
+double wrap_deg(double a) {
+  double r = std::fmod(a, 360.0);
+  if (r < 0.0) r += 360.0;
+  return r >= 360.0 ? 0.0 : r;
+}
+
+void check_branches(const Context& ctx, const Checker& c, const GeometryDef& g, const Params& p) {
+  const auto& bs = g.branches;
+  if (bs.empty()) {
+    ctx.fail(ctx.where_any({"geometry.branches", "geometry"}),
+             "key 'geometry.branches': expected at least 1 branch ([[geometry.branches]]), got 0");
+  }
+  const double min_width = p.vehicle.width + 2.0 * p.boundary.margin;
+  const double r_out = g.outer_radius;
+  for (std::size_t i = 0; i < bs.size(); ++i) {
+    const std::string k = index_key("geometry.branches", i);
+    const BranchDef& b = bs[i];
+    for (const auto& [field, width] :
+         {std::pair{"entry_width", b.entry_width}, std::pair{"exit_width", b.exit_width}}) {
+      const std::string wk = fmt::format("{}.{}", k, field);
+      c.require(
+          width > min_width, wk, width,
+          fmt::format(
+              "a number > vehicle.width + 2*boundary.margin = {} (a vehicle must fit in the half)",
+              num(min_width)),
+          {wk, k, "vehicle.width", "boundary.margin"});
+      c.require(
+          width < r_out, wk, width,
+          fmt::format("a number < geometry.outer_radius ({}) so that the mouth exists", num(r_out)),
+          {wk, k, "geometry.outer_radius"});
+    }
+    c.positive(k + ".length", b.length);
+    if (!b.name.empty()) {
+      for (std::size_t j = 0; j < i; ++j) {
+        if (bs[j].name == b.name) {
+          ctx.fail(ctx.where_any({k + ".name", k}),
+                   fmt::format("key '{}.name': expected a name not used by another branch, got {} "
+                               "(also branch {})",
+                               k, quote_text(b.name), j));
+        }
+      }
+    }
+  }
+
+  // mouths on the outer circle, in degrees, sorted by axis angle
+  struct Mouth {
+    std::size_t index;
+    double angle, lo, hi;
+  };
+  std::vector<Mouth> mouths;
+  for (std::size_t i = 0; i < bs.size(); ++i) {
+    const double a = wrap_deg(bs[i].angle_deg);
+    mouths.push_back({i, a, a - rad2deg(std::asin(bs[i].exit_width / r_out)),
+                      a + rad2deg(std::asin(bs[i].entry_width / r_out))});
+  }
+  if (mouths.size() < 2) return;
+  std::stable_sort(mouths.begin(), mouths.end(),
+                   [](const Mouth& x, const Mouth& y) { return x.angle < y.angle; });
+  for (std::size_t m = 0; m < mouths.size(); ++m) {
+    const Mouth& a = mouths[m];
+    const Mouth& b = mouths[(m + 1) % mouths.size()];
+    const double shift = (m + 1 == mouths.size()) ? 360.0 : 0.0;  // the wrap-around pair
+    if (a.hi < b.lo + shift) continue;
+    // spans on the same turn (b shifted for the wrap-around pair), later branch in the file first
+    const std::string span_a = fmt::format("[{}, {}]", approx(a.lo), approx(a.hi));
+    const std::string span_b = fmt::format("[{}, {}]", approx(b.lo + shift), approx(b.hi + shift));
+    const bool a_later = a.index > b.index;
+    const std::size_t later = a_later ? a.index : b.index;
+    const std::size_t earlier = a_later ? b.index : a.index;
+    const std::string k = index_key("geometry.branches", later);
+    const std::string ke = index_key("geometry.branches", earlier);
+    ctx.fail(
+        ctx.where_any({k, k + ".angle_deg", k + ".entry_width", k + ".exit_width",
+                       ke + ".angle_deg", ke + ".entry_width", ke + ".exit_width",
+                       "geometry.outer_radius"}),
+        fmt::format(
+            "key '{}': expected a mouth that does not overlap the mouth of {}, got {} spanning "
+            "{} deg against {} deg at the outer circle",
+            k, branch_label(bs, earlier), branch_label(bs, later), a_later ? span_a : span_b,
+            a_later ? span_b : span_a));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// demand (decoded after the geometry is known, since names refer to branches)
+
+int branch_ref(const Context& ctx, const std::string& key, const toml::node* n,
+               const std::string& table_key, const std::vector<BranchDef>& bs) {
+  if (n == nullptr) {
+    ctx.fail(ctx.where_key(table_key),
+             fmt::format("key '{}': expected a branch index or name, got nothing", key));
+  }
+  if (const auto* i = n->as_integer()) {
+    const std::int64_t v = i->get();
+    if (v < 0 || v >= static_cast<std::int64_t>(bs.size())) {
+      ctx.wrong(key, *n, fmt::format("a branch index in [0, {}] or a branch name", bs.size() - 1));
+    }
+    return static_cast<int>(v);
+  }
+  if (const auto* s = n->as_string()) {
+    for (std::size_t j = 0; j < bs.size(); ++j) {
+      if (!bs[j].name.empty() && bs[j].name == s->get()) return static_cast<int>(j);
+    }
+    std::vector<std::string> names;
+    for (const auto& b : bs) {
+      if (!b.name.empty()) names.push_back(quote_text(b.name));
+    }
+    ctx.wrong(key, *n,
+              names.empty()
+                  ? std::string("a branch index (no branch has a name)")
+                  : fmt::format("a branch index or one of the branch names {}", join(names)));
+  }
+  ctx.wrong(key, *n, "a branch index (integer) or a branch name (string)");
+}
+
+void read_demand(Context& ctx, const toml::node* node, const GeometryDef& g, const Params& p,
+                 DemandDef& out) {
+  const toml::table* t = nullptr;
+  if (node != nullptr) {
+    t = node->as_table();
+    if (t == nullptr) ctx.wrong("demand", *node, "a table");
+  }
+  const Checker c(ctx);
+  TableReader r(ctx, t, "demand");
+  r.array_of_tables("vehicles", [&](TableReader& v, std::size_t i) {
+    const std::string k = index_key("demand.vehicles", i);
+    VehicleDemand veh;
+    v("release_time", veh.release_time);
+    veh.origin = branch_ref(ctx, k + ".origin", v.take("origin"), k, g.branches);
+    veh.destination = branch_ref(ctx, k + ".destination", v.take("destination"), k, g.branches);
+    veh.lateral = v.optional_number("lateral");
+    veh.speed = v.optional_number("speed");
+    c.non_negative(k + ".release_time", veh.release_time);
+    if (veh.lateral) {
+      const double w = g.branches[static_cast<std::size_t>(veh.origin)].entry_width;
+      c.closed(k + ".lateral", *veh.lateral, 0.0, w);
+    }
+    if (veh.speed) {
+      c.require(*veh.speed >= 0.0 && *veh.speed <= p.vehicle.v_max, k + ".speed", *veh.speed,
+                fmt::format("a number in [0, vehicle.v_max = {}]", num(p.vehicle.v_max)));
+    }
+    out.vehicles.push_back(veh);
+  });
+  // further ways of giving demand (an OD matrix) are read here, from r
+  r.finish();
+}
+
+// ---------------------------------------------------------------------------
+
+ScenarioDef decode(const toml::table& root, Context& ctx, const std::string& source_name) {
+  ScenarioDef def;
+  def.source_path = source_name;
+  TableReader r(ctx, &root, "");
+  r("name", def.name);
+  r.table("geometry", [&](TableReader& g) {
+    g("inner_radius", def.geometry.inner_radius);
+    g("outer_radius", def.geometry.outer_radius);
+    g.array_of_tables("branches", [&](TableReader& b, std::size_t) {
+      BranchDef branch;
+      branch_fields(branch, b);
+      def.geometry.branches.push_back(std::move(branch));
+    });
+  });
+  param_sections(def.params, r);
+  const toml::node* demand = r.take("demand");
+  r.finish();
+
+  const Checker c(ctx);
+  check_radii(c, def.geometry);
+  check_params(c, def.params, def.geometry);
+  check_branches(ctx, c, def.geometry, def.params);
+  read_demand(ctx, demand, def.geometry, def.params, def.demand);
+
+  if (def.name.empty()) def.name = std::filesystem::path(source_name).stem().string();
+  return def;
+}
+
+// ---------------------------------------------------------------------------
+// JSON output, through the same field lists
+
+class JsonWriter {
+ public:
+  template <class T>
+  void operator()(std::string_view key, const T& v) {
+    json_[std::string(key)] = v;
+  }
+  template <class Fn>
+  void table(std::string_view key, Fn&& fn) {
+    JsonWriter sub;
+    std::forward<Fn>(fn)(sub);
+    json_[std::string(key)] = std::move(sub.json_);
+  }
+  nlohmann::json& json() { return json_; }
+
+ private:
+  nlohmann::json json_ = nlohmann::json::object();
+};
+
+}  // namespace
+
+ScenarioDef parse_scenario(std::string_view toml_text, const std::string& source_name,
+                           const std::vector<std::string>& overrides) {
+  Context ctx(source_name);
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source_name);
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    throw ScenarioError(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, b.line,
+                                    b.column, e.description()));
+  }
+  try {
+    for (const auto& o : overrides) apply_override(root, o, ctx);
+    return decode(root, ctx, source_name);
+  } catch (const ScenarioError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // a safety net: the loader reports, it never lets a library error escape
+    throw ScenarioError(fmt::format("{}: cannot read scenario: {}", source_name, e.what()));
+  }
+}
+
+ScenarioDef load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot open scenario file", path));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ScenarioError(fmt::format("{}: cannot read scenario file", path));
+  return parse_scenario(text.str(), path, overrides);
+}
+
+nlohmann::json scenario_to_json(const ScenarioDef& scenario) {
+  JsonWriter w;
+  w("name", scenario.name);
+  w("source_path", scenario.source_path);
+  nlohmann::json branches = nlohmann::json::array();
+  for (const auto& b : scenario.geometry.branches) {
+    JsonWriter bw;
+    branch_fields(b, bw);
+    branches.push_back(std::move(bw.json()));
+  }
+  w.json()["geometry"] = {{"inner_radius", scenario.geometry.inner_radius},
+                          {"outer_radius", scenario.geometry.outer_radius},
+                          {"branches", std::move(branches)}};
+  param_sections(scenario.params, w);
+  w.json()["demand"] = {{"vehicle_count", scenario.demand.vehicles.size()}};
+  return std::move(w.json());
+}
+
+}  // namespace lanefree

@@ -1,0 +1,168 @@
+// The simulation: an immutable model (scenario, geometry, corridors) and a
+// compact mutable world state, advanced by a step that is a list of named stages.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "lanefree/controllers.hpp"
+#include "lanefree/corridor.hpp"
+#include "lanefree/geometry.hpp"
+#include "lanefree/params.hpp"
+
+namespace lanefree {
+
+// Driving phases (docs/decisions.md D5). Phases only move forward, so a vehicle
+// cannot chatter between two controllers.
+enum class Phase : std::uint8_t { EntryBranch, RingEntering, Rotating, RingExiting, ExitBranch };
+const char* to_string(Phase p);
+
+// Immutable: what the world is.
+struct Model {
+  ScenarioDef scenario;
+  Roundabout geometry;
+  std::vector<Corridor> corridors;  // index origin * branch_count + destination
+  BodyOffsets offsets;
+
+  explicit Model(const ScenarioDef& def);
+  const Params& params() const { return scenario.params; }
+  const Corridor& corridor(int o, int d) const {
+    return corridors[static_cast<size_t>(o * geometry.branch_count() + d)];
+  }
+};
+
+// Cold per-trip record (one per vehicle of the demand).
+struct Trip {
+  int id = 0;
+  int origin = 0;
+  int destination = 0;
+  double release_time = 0.0;
+  double lateral = 0.0;  // m from the median at release
+  double speed = 0.0;    // m/s at release
+  double alpha = 0.0;    // weight of (27)
+  bool released = false;
+  double entered_time = std::numeric_limits<double>::quiet_NaN();
+  double exit_time = std::numeric_limits<double>::quiet_NaN();
+  int exit_branch = -1;
+  double distance = 0.0;  // m driven
+  int corridor_violations = 0;  // steps with the reference point outside the corridor
+  int offroad_steps = 0;        // steps with the body off the road beyond tolerance
+};
+
+// Hot, contiguous per-vehicle state of the vehicles now on the network
+// (structure of arrays; about 90 bytes per vehicle).
+struct WorldState {
+  double t = 0.0;
+  std::int64_t step = 0;
+  std::vector<double> x, y, theta, v;  // state of (1)
+  std::vector<double> F, delta;        // controls applied from t to t + dt
+  std::vector<double> progress;        // rad, unwrapped counter-clockwise angle from the origin axis
+  std::vector<double> s_d;             // rad, desired deviation used this step (ring phases)
+  std::vector<double> ref_offset;      // rad, entering hand-over offset added to s_d (decisions.md D5)
+  std::vector<double> ref_decay;       // rad per metre driven at which ref_offset returns to 0
+  std::vector<Phase> phase;
+  std::vector<int> trip;         // index into the trip table
+  std::vector<int> leaving_by;   // branch the vehicle is leaving by (-1 until it leaves the ring)
+  std::vector<std::uint8_t> in_corridor;  // audit of this step: reference point inside its corridor
+  std::vector<double> offroad;            // audit of this step: m the body reaches off the road
+  size_t size() const { return x.size(); }
+};
+
+// The project's own audit, accumulated over the run.
+struct Audit {
+  std::int64_t collision_events = 0;    // pairs that start to overlap
+  std::int64_t collision_steps = 0;     // pair-steps spent overlapping
+  double max_overlap_depth = 0.0;       // m
+  std::int64_t offroad_steps = 0;       // vehicle-steps with the body off the road beyond tolerance
+  double max_offroad_depth = 0.0;       // m
+  std::int64_t corridor_violations = 0; // vehicle-steps with the reference point outside its corridor
+  std::int64_t wrong_exits = 0;
+  std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
+  std::int64_t not_released = 0;
+  double max_speed = 0.0;
+  double min_speed = std::numeric_limits<double>::infinity();
+  std::int64_t accel_limit_hits = 0;    // vehicle-steps with F clipped to [F_min, F_max]
+  std::int64_t steer_limit_hits = 0;    // vehicle-steps with delta clipped to +-delta_max
+  std::int64_t speed_cap_hits = 0;      // vehicle-steps where F was capped so v stays <= v_max
+  std::int64_t boundary_active = 0;     // vehicle-steps where a boundary controller bound the steering
+  std::int64_t bounds_crossed = 0;      // vehicle-steps with crossing bounds (note 11)
+  std::int64_t stopped_in_step = 0;     // vehicle-steps where braking reached v = 0 inside the step
+  std::int64_t numerical_issues = 0;    // non-finite controller outputs replaced by safe values
+  // orientation deviation from the desired one, per phase (rad)
+  double max_dev[5] = {0, 0, 0, 0, 0};
+  std::int64_t dev_beyond_theta = 0;    // vehicle-steps with |deviation| > that phase's Theta
+  std::int64_t first_collision_step = -1;
+  std::int64_t vehicle_steps = 0;
+  std::int64_t neighbor_pairs = 0;      // ego-neighbour pairs evaluated by the controllers
+};
+
+// One row of output: state at t and the controls applied from t to t + dt.
+struct Row {
+  int id;
+  double x, y, theta, v, F, delta;
+  Phase phase;
+  double s_d;
+  bool in_corridor;
+  double offroad;
+};
+
+class Simulation {
+ public:
+  explicit Simulation(std::shared_ptr<const Model> model);
+
+  // Advance one step; `rows` receives the state of every vehicle at the start of
+  // the step with the controls it then applied.
+  void step(std::vector<Row>& rows);
+  bool finished() const;  // every trip out, or the duration reached, or stopped on collision
+  double time() const { return state_.t; }
+  const WorldState& state() const { return state_; }
+  const std::vector<Trip>& trips() const { return trips_; }
+  const Audit& audit() const { return audit_; }
+  const Model& model() const { return *model_; }
+  // close the books: count unfinished trips
+  void finalize();
+
+ private:
+  // the step's stages
+  void release();
+  void update_phases();
+  void audit_state();
+  void control(std::vector<Row>& rows);
+  void integrate();
+  void remove_finished();
+
+  void add_vehicle(int trip_index);
+  void remove_vehicle(size_t i);
+
+  std::shared_ptr<const Model> model_;
+  std::vector<Trip> trips_;
+  std::vector<int> release_order_;  // trip indices by release time
+  size_t next_release_ = 0;
+  WorldState state_;
+  Audit audit_;
+  std::vector<std::uint64_t> overlapping_;  // sorted pair keys overlapping at the last audit
+  bool stopped_ = false;
+  std::vector<NeighborObs> scratch_neighbors_;
+};
+
+// deterministic uniform draws independent of the standard library's distributions
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) : s_(seed) {}
+  std::uint64_t next() {
+    std::uint64_t z = (s_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+
+ private:
+  std::uint64_t s_;
+};
+
+}  // namespace lanefree

@@ -1,0 +1,764 @@
+// Scenario files: defaults, every section, one clear message per bad input,
+// --set overrides, the shipped Etoile scenario, and a little fuzzing.
+#include "lanefree/scenario_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <random>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#if __has_include(<toml++/toml.hpp>)
+#include <toml++/toml.hpp>
+#else
+#include <toml++/toml.h>
+#endif
+
+namespace lanefree {
+namespace {
+
+// two opposite branches: lines 1-9, so a snippet appended starts at line 10
+std::string base() {
+  return "[geometry]\n"
+         "inner_radius = 46\n"
+         "outer_radius = 84\n"
+         "[[geometry.branches]]\n"
+         "name = \"A\"\n"
+         "angle_deg = 0\n"
+         "[[geometry.branches]]\n"
+         "name = \"B\"\n"
+         "angle_deg = 180\n";
+}
+
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_scenario(text, "bad.toml", overrides);
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no error for:\n" << text;
+  return {};
+}
+
+bool contains(const std::string& s, std::string_view part) {
+  return s.find(part) != std::string::npos;
+}
+
+void expect_parts(const std::string& msg, std::initializer_list<std::string_view> parts) {
+  for (auto part : parts)
+    EXPECT_TRUE(contains(msg, part)) << "missing '" << part << "' in: " << msg;
+}
+
+std::string etoile_path() { return std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml"; }
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(ScenarioIo, MinimalFileGetsDefaults) {
+  const ScenarioDef d = parse_scenario("[[geometry.branches]]\n", "dir/minimal.toml");
+  EXPECT_EQ(d.name, "minimal");
+  EXPECT_EQ(d.source_path, "dir/minimal.toml");
+  const Params defaults;
+  EXPECT_EQ(d.geometry.inner_radius, GeometryDef{}.inner_radius);
+  EXPECT_EQ(d.geometry.outer_radius, GeometryDef{}.outer_radius);
+  ASSERT_EQ(d.geometry.branches.size(), 1U);
+  EXPECT_EQ(d.geometry.branches[0].length, 65.0);
+  EXPECT_EQ(d.geometry.branches[0].entry_width, BranchDef{}.entry_width);
+  EXPECT_EQ(d.params.simulation.dt, defaults.simulation.dt);
+  EXPECT_EQ(d.params.simulation.seed, defaults.simulation.seed);
+  EXPECT_EQ(d.params.circular.mu1, defaults.circular.mu1);
+  EXPECT_EQ(d.params.circular.rotating.Theta_deg, defaults.circular.rotating.Theta_deg);
+  EXPECT_EQ(d.params.straight.exiting.mu2, defaults.straight.exiting.mu2);
+  EXPECT_EQ(d.params.speed.v_star, defaults.speed.v_star);
+  EXPECT_EQ(d.params.boundary.margin, defaults.boundary.margin);
+  EXPECT_TRUE(d.demand.vehicles.empty());
+  // the resolved defaults are what the JSON shows
+  EXPECT_EQ(scenario_to_json(d)["controller"]["circular"]["mu1"], defaults.circular.mu1);
+}
+
+TEST(ScenarioIo, FullFileReadsEverySection) {
+  const std::string text = R"(
+name = "full"
+[geometry]
+inner_radius = 40
+outer_radius = 80.5
+[[geometry.branches]]
+name = "east"
+angle_deg = 0
+entry_width = 8
+exit_width = 6.5
+length = 50
+[[geometry.branches]]
+name = "west"
+angle_deg = 180.0
+[vehicle]
+length = 4
+width = 1.8
+v_max = 20
+F_min = -5
+F_max = 1
+delta_max_deg = 40
+[simulation]
+dt = 0.05
+duration = 100
+seed = 42
+stop_on_collision = true
+offroad_tolerance = 0.1
+[speed]
+v_star = 10
+omega_star = 0.2
+[controller.straight]
+A = 0.6
+epsilon = 0.2
+p = 2
+gamma1_0 = 0.03
+gamma1_v = 1.2
+gamma2 = 5
+gamma3 = 8
+[controller.straight.entering]
+mu1 = 0.4
+mu2 = 0.2
+Theta_deg = 12
+[controller.straight.exiting]
+mu1 = 4
+mu2 = 8
+Theta_deg = 70
+[controller.circular]
+A = 0.006
+b = 1.3
+lambda = 20
+q = 0.03
+epsilon = 0.2
+p = 2.5
+gamma1_0 = 0.0005
+gamma1_v = 0.04
+gamma3 = 7
+mu1 = 12
+[controller.circular.rotating]
+gamma2 = 5
+mu2 = 30
+Theta_deg = 45
+[controller.circular.entering]
+gamma2 = 3
+mu2 = 70
+Theta_deg = 60
+[controller.circular.exiting]
+gamma2 = 2.5
+mu2 = 60
+Theta_deg = 55
+[boundary]
+kappa = 0.2
+margin = 0.2
+[corridor]
+phi_b_deg = 25
+alpha_min = 0.1
+alpha_max = 0.6
+next_arc_fraction = 0.4
+[density]
+L = 70
+W = 9
+eta = 0.5
+sigma_safety = 3
+w_safety = 1.5
+lambda_s = 1.2
+lambda_r = 0.03
+[safety]
+w_th = 2.5
+D_s = 6
+K1 = 19
+K2 = 8
+D0_circular = 4
+D1_circular = 5
+D0_straight = 9
+D1_straight = 7
+circular_threshold_deg = 12
+[[demand.vehicles]]
+release_time = 1.5
+origin = "west"
+destination = 0
+[[demand.vehicles]]
+release_time = 2
+origin = 0
+destination = "west"
+lateral = 3
+speed = 9.5
+)";
+  const ScenarioDef d = parse_scenario(text, "full.toml");
+  EXPECT_EQ(d.name, "full");
+  EXPECT_EQ(d.geometry.inner_radius, 40.0);
+  EXPECT_EQ(d.geometry.outer_radius, 80.5);
+  ASSERT_EQ(d.geometry.branches.size(), 2U);
+  EXPECT_EQ(d.geometry.branches[0].name, "east");
+  EXPECT_EQ(d.geometry.branches[0].entry_width, 8.0);
+  EXPECT_EQ(d.geometry.branches[0].exit_width, 6.5);
+  EXPECT_EQ(d.geometry.branches[0].length, 50.0);
+  EXPECT_EQ(d.geometry.branches[1].angle_deg, 180.0);
+  EXPECT_EQ(d.geometry.branches[1].length, 65.0);
+  const Params& p = d.params;
+  EXPECT_EQ(p.vehicle.length, 4.0);
+  EXPECT_EQ(p.vehicle.width, 1.8);
+  EXPECT_EQ(p.vehicle.v_max, 20.0);
+  EXPECT_EQ(p.vehicle.F_min, -5.0);
+  EXPECT_EQ(p.vehicle.F_max, 1.0);
+  EXPECT_EQ(p.vehicle.delta_max_deg, 40.0);
+  EXPECT_EQ(p.simulation.dt, 0.05);
+  EXPECT_EQ(p.simulation.duration, 100.0);
+  EXPECT_EQ(p.simulation.seed, 42U);
+  EXPECT_TRUE(p.simulation.stop_on_collision);
+  EXPECT_EQ(p.simulation.offroad_tolerance, 0.1);
+  EXPECT_EQ(p.speed.v_star, 10.0);
+  EXPECT_EQ(p.speed.omega_star, 0.2);
+  EXPECT_EQ(p.straight.A, 0.6);
+  EXPECT_EQ(p.straight.epsilon, 0.2);
+  EXPECT_EQ(p.straight.p, 2.0);
+  EXPECT_EQ(p.straight.gamma1_0, 0.03);
+  EXPECT_EQ(p.straight.gamma1_v, 1.2);
+  EXPECT_EQ(p.straight.gamma2, 5.0);
+  EXPECT_EQ(p.straight.gamma3, 8.0);
+  EXPECT_EQ(p.straight.entering.mu1, 0.4);
+  EXPECT_EQ(p.straight.entering.mu2, 0.2);
+  EXPECT_EQ(p.straight.entering.Theta_deg, 12.0);
+  EXPECT_EQ(p.straight.exiting.mu1, 4.0);
+  EXPECT_EQ(p.straight.exiting.mu2, 8.0);
+  EXPECT_EQ(p.straight.exiting.Theta_deg, 70.0);
+  EXPECT_EQ(p.circular.A, 0.006);
+  EXPECT_EQ(p.circular.b, 1.3);
+  EXPECT_EQ(p.circular.lambda, 20.0);
+  EXPECT_EQ(p.circular.q, 0.03);
+  EXPECT_EQ(p.circular.epsilon, 0.2);
+  EXPECT_EQ(p.circular.p, 2.5);
+  EXPECT_EQ(p.circular.gamma1_0, 0.0005);
+  EXPECT_EQ(p.circular.gamma1_v, 0.04);
+  EXPECT_EQ(p.circular.gamma3, 7.0);
+  EXPECT_EQ(p.circular.mu1, 12.0);
+  EXPECT_EQ(p.circular.rotating.gamma2, 5.0);
+  EXPECT_EQ(p.circular.rotating.mu2, 30.0);
+  EXPECT_EQ(p.circular.rotating.Theta_deg, 45.0);
+  EXPECT_EQ(p.circular.entering.gamma2, 3.0);
+  EXPECT_EQ(p.circular.entering.mu2, 70.0);
+  EXPECT_EQ(p.circular.entering.Theta_deg, 60.0);
+  EXPECT_EQ(p.circular.exiting.gamma2, 2.5);
+  EXPECT_EQ(p.circular.exiting.mu2, 60.0);
+  EXPECT_EQ(p.circular.exiting.Theta_deg, 55.0);
+  EXPECT_EQ(p.boundary.kappa, 0.2);
+  EXPECT_EQ(p.boundary.margin, 0.2);
+  EXPECT_EQ(p.corridor.phi_b_deg, 25.0);
+  EXPECT_EQ(p.corridor.alpha_min, 0.1);
+  EXPECT_EQ(p.corridor.alpha_max, 0.6);
+  EXPECT_EQ(p.corridor.next_arc_fraction, 0.4);
+  EXPECT_EQ(p.density.L, 70.0);
+  EXPECT_EQ(p.density.W, 9.0);
+  EXPECT_EQ(p.density.eta, 0.5);
+  EXPECT_EQ(p.density.sigma_safety, 3.0);
+  EXPECT_EQ(p.density.w_safety, 1.5);
+  EXPECT_EQ(p.density.lambda_s, 1.2);
+  EXPECT_EQ(p.density.lambda_r, 0.03);
+  EXPECT_EQ(p.safety.w_th, 2.5);
+  EXPECT_EQ(p.safety.D_s, 6.0);
+  EXPECT_EQ(p.safety.K1, 19.0);
+  EXPECT_EQ(p.safety.K2, 8.0);
+  EXPECT_EQ(p.safety.D0_circular, 4.0);
+  EXPECT_EQ(p.safety.D1_circular, 5.0);
+  EXPECT_EQ(p.safety.D0_straight, 9.0);
+  EXPECT_EQ(p.safety.D1_straight, 7.0);
+  EXPECT_EQ(p.safety.circular_threshold_deg, 12.0);
+  ASSERT_EQ(d.demand.vehicles.size(), 2U);
+  const auto& v0 = d.demand.vehicles[0];
+  EXPECT_EQ(v0.release_time, 1.5);
+  EXPECT_EQ(v0.origin, 1);  // by name
+  EXPECT_EQ(v0.destination, 0);
+  EXPECT_FALSE(v0.lateral.has_value());
+  EXPECT_FALSE(v0.speed.has_value());
+  const auto& v1 = d.demand.vehicles[1];
+  EXPECT_EQ(v1.origin, 0);
+  EXPECT_EQ(v1.destination, 1);
+  ASSERT_TRUE(v1.lateral.has_value());
+  EXPECT_EQ(*v1.lateral, 3.0);
+  ASSERT_TRUE(v1.speed.has_value());
+  EXPECT_EQ(*v1.speed, 9.5);
+
+  const auto j = scenario_to_json(d);
+  EXPECT_EQ(j["name"], "full");
+  EXPECT_EQ(j["source_path"], "full.toml");
+  EXPECT_EQ(j["geometry"]["branches"].size(), 2U);
+  EXPECT_EQ(j["geometry"]["branches"][0]["exit_width"], 6.5);
+  EXPECT_EQ(j["simulation"]["seed"], 42);
+  EXPECT_EQ(j["controller"]["straight"]["exiting"]["Theta_deg"], 70.0);
+  EXPECT_EQ(j["demand"]["vehicle_count"], 2);
+}
+
+TEST(ScenarioIo, SyntaxErrorNamesFileLineColumn) {
+  const std::string msg = error_of(base() + "[vehicle]\nlength = \n");
+  expect_parts(msg, {"bad.toml:11:", "TOML syntax error", "expected"});
+  EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+}
+
+TEST(ScenarioIo, UnknownKeysAnywhere) {
+  expect_parts(error_of("speeed = 3\n" + base()),
+               {"bad.toml:1:1: unknown key 'speeed'", "expected one of", "geometry"});
+  expect_parts(error_of(base() + "[vehicle]\nlenght = 3\n"),
+               {"bad.toml:11:1: unknown key 'vehicle.lenght'", "expected", "length"});
+  expect_parts(error_of(base() + "[controller.circular.rotating]\nmu1 = 3\n"),
+               {"bad.toml:11:1: unknown key 'controller.circular.rotating.mu1'", "expected"});
+  expect_parts(error_of(base() + "[controller.sideways]\nmu1 = 3\n"),
+               {"bad.toml:10:", "unknown key 'controller.sideways'", "straight, circular"});
+  expect_parts(error_of(base() + "width = 3\n"),
+               {"bad.toml:10:1: unknown key 'geometry.branches[1].width'", "entry_width"});
+  expect_parts(error_of(base() + "[[demand.vehicles]]\norigin = 0\ndestination = 1\ndelay = 2\n"),
+               {"bad.toml:13:1: unknown key 'demand.vehicles[0].delay'", "expected"});
+  expect_parts(error_of(base() + "[demand]\nod_matrix = 2\n"),
+               {"bad.toml:11:1: unknown key 'demand.od_matrix'", "vehicles"});
+}
+
+TEST(ScenarioIo, WrongTypes) {
+  expect_parts(error_of(base() + "[vehicle]\nlength = \"long\"\n"),
+               {"bad.toml:11:10: key 'vehicle.length': expected a number, got \"long\""});
+  expect_parts(error_of(base() + "[simulation]\nseed = 1.5\n"),
+               {"bad.toml:11:8: key 'simulation.seed': expected an integer >= 0, got 1.5"});
+  expect_parts(error_of(base() + "[simulation]\nseed = -1\n"),
+               {"bad.toml:11:8: key 'simulation.seed': expected an integer >= 0, got -1"});
+  expect_parts(error_of(base() + "[simulation]\nstop_on_collision = 1\n"),
+               {"bad.toml:11:21: key 'simulation.stop_on_collision': expected true or false"});
+  expect_parts(error_of(base() + "vehicle = 3\n"),
+               {"bad.toml:10:", "key 'geometry.branches[1].vehicle'"});  // inside the branch
+  expect_parts(error_of("vehicle = 3\n" + base()),
+               {"bad.toml:1:11: key 'vehicle': expected a table"});
+  expect_parts(error_of("geometry = { branches = 3 }\n"),
+               {"bad.toml:1:", "key 'geometry.branches': expected an array of tables, got 3"});
+  expect_parts(error_of("geometry = { branches = [1] }\n"),
+               {"key 'geometry.branches[0]': expected a table, got 1"});
+  expect_parts(error_of(base() + "[[geometry.branches]]\nname = 3\n"),
+               {"bad.toml:11:8: key 'geometry.branches[2].name': expected a string, got 3"});
+  expect_parts(error_of("name = 3\n" + base()),
+               {"bad.toml:1:8: key 'name': expected a string, got 3"});
+  expect_parts(error_of(base() + "[speed]\nv_star = 1979-05-27\n"),
+               {"bad.toml:11:10: key 'speed.v_star': expected a number, got a date"});
+  expect_parts(error_of(base() + "[demand]\nvehicles = 3\n"),
+               {"bad.toml:11:12: key 'demand.vehicles': expected an array of tables"});
+  expect_parts(error_of(base() + "demand = []\n"), {"key 'geometry.branches[1].demand'"});
+  expect_parts(error_of("demand = []\n" + base()),
+               {"bad.toml:1:10: key 'demand': expected a table"});
+}
+
+TEST(ScenarioIo, NanAndInfRejected) {
+  for (const char* v : {"nan", "inf", "-inf", "+nan"}) {
+    expect_parts(error_of(base() + "[simulation]\ndt = " + v + "\n"),
+                 {"bad.toml:11:6: key 'simulation.dt': expected a finite number"});
+  }
+  expect_parts(error_of(base() + "[[geometry.branches]]\nangle_deg = inf\n"),
+               {"bad.toml:11:13: key 'geometry.branches[2].angle_deg': expected a finite number"});
+}
+
+// one key set to a bad value in a section appended after base()
+struct RangeCase {
+  const char* section;
+  const char* key;
+  const char* value;
+  const char* expected;
+};
+
+TEST(ScenarioIo, ValuesOutOfRange) {
+  const RangeCase cases[] = {
+      {"vehicle", "length", "0", "a number > 0"},
+      {"vehicle", "width", "-1", "a number > 0"},
+      {"vehicle", "v_max", "0", "a number > 0"},
+      {"vehicle", "F_min", "0", "a number < 0"},
+      {"vehicle", "F_max", "0", "a number > 0"},
+      {"vehicle", "delta_max_deg", "90", "a number in (0, 90)"},
+      {"vehicle", "delta_max_deg", "0", "a number in (0, 90)"},
+      {"simulation", "dt", "0", "a number > 0"},
+      {"simulation", "dt", "-0.1", "a number > 0"},
+      {"simulation", "duration", "0", "a number > 0"},
+      {"simulation", "offroad_tolerance", "-1", "a number >= 0"},
+      {"speed", "v_star", "0", "a number in (0, vehicle.v_max = 25)"},
+      {"speed", "v_star", "25", "a number in (0, vehicle.v_max = 25)"},
+      {"speed", "omega_star", "0", "a number > 0"},
+      {"controller.straight", "A", "0", "a number > 0"},
+      {"controller.straight", "epsilon", "0", "a number > 0"},
+      {"controller.straight", "p", "0.5", "a number >= 1"},
+      {"controller.straight", "gamma1_0", "-0.1", "a number >= 0"},
+      {"controller.straight", "gamma1_v", "-0.1", "a number >= 0"},
+      {"controller.straight", "gamma2", "0", "a number > 0"},
+      {"controller.straight.entering", "mu1", "0", "a number > 0"},
+      {"controller.straight.entering", "mu2", "-1", "a number > 0"},
+      {"controller.straight.entering", "Theta_deg", "90", "a number in (0, 90)"},
+      {"controller.straight.exiting", "Theta_deg", "0", "a number in (0, 90)"},
+      {"controller.circular", "A", "0", "a number > 0"},
+      {"controller.circular", "b", "0.0004", "a number > 1/geometry.inner_radius^2"},
+      {"controller.circular", "lambda", "0", "a number > 0"},
+      {"controller.circular", "q", "-0.01", "a number >= 0"},
+      {"controller.circular", "epsilon", "0", "a number > 0"},
+      {"controller.circular", "p", "0.9", "a number >= 1"},
+      {"controller.circular", "gamma1_0", "-1", "a number >= 0"},
+      {"controller.circular", "gamma1_v", "-1", "a number >= 0"},
+      {"controller.circular", "mu1", "-3", "a number > 0, got -3"},
+      {"controller.circular.rotating", "gamma2", "0", "a number > 0"},
+      {"controller.circular.rotating", "mu2", "0", "a number > 0"},
+      {"controller.circular.rotating", "Theta_deg", "95", "a number in (0, 90)"},
+      {"controller.circular.entering", "Theta_deg", "90", "a number in (0, 90)"},
+      {"controller.circular.exiting", "mu2", "0", "a number > 0"},
+      {"boundary", "kappa", "0", "a number > 0"},
+      {"boundary", "kappa", "0.3", "a number < 1/vehicle.length = 0.2381"},
+      {"boundary", "margin", "-0.1", "a number >= 0"},
+      {"corridor", "phi_b_deg", "0", "acos(inner_radius/outer_radius) = 56.8"},
+      {"corridor", "phi_b_deg", "60", "acos(inner_radius/outer_radius) = 56.8"},
+      {"corridor", "alpha_min", "-0.1", "a number in [0, 1]"},
+      {"corridor", "alpha_max", "1.5", "a number in [0, 1]"},
+      {"corridor", "alpha_min", "0.6", "a number <= corridor.alpha_max (0.55)"},
+      {"corridor", "next_arc_fraction", "1", "a number in (0, 1)"},
+      {"corridor", "next_arc_fraction", "0", "a number in (0, 1)"},
+      {"density", "L", "0", "a number > 0"},
+      {"density", "W", "0", "a number > 0"},
+      {"density", "eta", "1.5", "a number in [0, 1]"},
+      {"density", "eta", "-0.5", "a number in [0, 1]"},
+      {"density", "sigma_safety", "0", "a number > 0"},
+      {"density", "w_safety", "0", "a number > 0"},
+      {"density", "lambda_s", "0", "a number > 0"},
+      {"density", "lambda_r", "0", "a number > 0"},
+      {"safety", "w_th", "0", "a number > 0"},
+      {"safety", "D_s", "0", "a number > 0"},
+      {"safety", "K1", "0", "a number > 0"},
+      {"safety", "K2", "0", "a number > 0"},
+      {"safety", "D0_circular", "0", "a number > 0"},
+      {"safety", "D1_circular", "0", "a number > 0"},
+      {"safety", "D0_straight", "0", "a number > 0"},
+      {"safety", "D1_straight", "0", "a number > 0"},
+      {"safety", "circular_threshold_deg", "90", "a number in (0, 90)"},
+  };
+  for (const auto& c : cases) {
+    const std::string text = base() + "[" + c.section + "]\n" + c.key + " = " + c.value + "\n";
+    const std::string where = "bad.toml:11:" + std::to_string(std::string(c.key).size() + 4) +
+                              ": key '" + c.section + "." + c.key + "': expected ";
+    const std::string msg = error_of(text);
+    expect_parts(msg, {where, c.expected, std::string(", got ") + c.value});
+  }
+}
+
+TEST(ScenarioIo, CrossFieldConstraintWithDefaultPointsAtTheOtherKey) {
+  // v_star keeps its default 12, the file lowers v_max below it
+  expect_parts(error_of(base() + "[vehicle]\nv_max = 10\n"),
+               {"bad.toml:11:9: key 'speed.v_star': expected a number in (0, vehicle.v_max = 10)",
+                "got 12 (the default)"});
+  // a longer vehicle makes the default kappa too large
+  expect_parts(
+      error_of(base() + "[vehicle]\nlength = 8\n"),
+      {"bad.toml:11:10: key 'boundary.kappa': expected a number < 1/vehicle.length = 0.125"});
+}
+
+TEST(ScenarioIo, ImpossibleGeometry) {
+  // several keys: the [geometry] table
+  expect_parts(
+      error_of("[geometry]\ninner_radius = 90\nouter_radius = 84\n[[geometry.branches]]\n"),
+      {"bad.toml:1:1: key 'geometry.inner_radius': expected a number < geometry.outer_radius (84)",
+       "got 90"});
+  expect_parts(error_of("[geometry]\ninner_radius = 84\n[[geometry.branches]]\n"),
+               {"bad.toml:1:1: key 'geometry.inner_radius'", "expected a number <"});
+  expect_parts(error_of("[geometry]\ninner_radius = 0\n[[geometry.branches]]\n"),
+               {"bad.toml:2:16: key 'geometry.inner_radius': expected a number > 0"});
+  expect_parts(error_of("[geometry]\nouter_radius = -5\n[[geometry.branches]]\n"),
+               {"bad.toml:2:16: key 'geometry.outer_radius': expected a number > 0"});
+  expect_parts(error_of("[geometry]\ninner_radius = 40\n"),
+               {"bad.toml:1:1: key 'geometry.branches': expected at least 1 branch", "got 0"});
+  expect_parts(error_of(""), {"bad.toml: key 'geometry.branches': expected at least 1 branch"});
+  expect_parts(error_of("[geometry]\nbranches = []\n"),
+               {"bad.toml:2:12: key 'geometry.branches': expected at least 1 branch"});
+
+  // a vehicle (1.7 m) plus two margins (0.1 m) does not fit in 1.9 m
+  expect_parts(error_of(base() + "entry_width = 1.9\n"),
+               {"bad.toml:10:15: key 'geometry.branches[1].entry_width'",
+                "expected a number > vehicle.width + 2*boundary.margin = 1.9", "got 1.9"});
+  expect_parts(error_of(base() + "exit_width = 1\n"),
+               {"bad.toml:10:14: key 'geometry.branches[1].exit_width'", "vehicle.width"});
+  expect_parts(error_of(base() + "exit_width = 84\n"),
+               {"bad.toml:10:14: key 'geometry.branches[1].exit_width'",
+                "expected a number < geometry.outer_radius (84)"});
+  expect_parts(error_of(base() + "length = 0\n"),
+               {"bad.toml:10:10: key 'geometry.branches[1].length': expected a number > 0"});
+  expect_parts(error_of(base() + "[[geometry.branches]]\nname = \"A\"\nangle_deg = 90\n"),
+               {"bad.toml:11:", "key 'geometry.branches[2].name'", "expected a name not used"});
+}
+
+TEST(ScenarioIo, OverlappingMouths) {
+  // 7 m halves at R_out 84 span 4.78 deg each side: 9 deg apart overlaps
+  std::string msg = error_of(base() + "[[geometry.branches]]\nname = \"C\"\nangle_deg = 9\n");
+  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[2]'",
+                     "expected a mouth that does not overlap", "branch 0 \"A\"", "branch 2 \"C\""});
+  // the wrap-around pair: 358 deg against 0 deg
+  msg = error_of(base() + "[[geometry.branches]]\nangle_deg = 358\n");
+  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[2]'", "branch 0 \"A\"", "branch 2 "});
+  // unnamed branches are named by index; equal angles mod 360 overlap
+  msg = error_of("[[geometry.branches]]\n[[geometry.branches]]\nangle_deg = 720\n");
+  expect_parts(msg, {"bad.toml:2:1: key 'geometry.branches[1]'", "mouth of branch 0,",
+                     "got branch 1 spanning"});
+  // 10 deg apart is clear
+  EXPECT_NO_THROW(
+      parse_scenario(base() + "[[geometry.branches]]\nname = \"C\"\nangle_deg = 10\n", "ok.toml"));
+  EXPECT_NO_THROW(
+      parse_scenario(base() + "[[geometry.branches]]\nname = \"C\"\nangle_deg = -10\n", "ok.toml"));
+}
+
+TEST(ScenarioIo, Demand) {
+  const std::string veh = base() + "[[demand.vehicles]]\n";  // the vehicle's keys start at line 11
+  const ScenarioDef d =
+      parse_scenario(veh + "origin = \"B\"\ndestination = \"A\"\nlateral = 7\nspeed = 25\n", "ok");
+  ASSERT_EQ(d.demand.vehicles.size(), 1U);
+  EXPECT_EQ(d.demand.vehicles[0].origin, 1);
+  EXPECT_EQ(d.demand.vehicles[0].destination, 0);
+  EXPECT_EQ(d.demand.vehicles[0].release_time, 0.0);
+
+  expect_parts(error_of(veh + "origin = \"C\"\ndestination = 0\n"),
+               {"bad.toml:11:10: key 'demand.vehicles[0].origin'",
+                "expected a branch index or one of the branch names", "\"A\", \"B\"", "got \"C\""});
+  expect_parts(
+      error_of(veh + "origin = 0\ndestination = 2\n"),
+      {"bad.toml:12:15: key 'demand.vehicles[0].destination': expected a branch index in [0, 1]",
+       "got 2"});
+  expect_parts(error_of(veh + "origin = -1\ndestination = 0\n"),
+               {"bad.toml:11:10: key 'demand.vehicles[0].origin'", "got -1"});
+  expect_parts(
+      error_of(veh + "origin = true\ndestination = 0\n"),
+      {"bad.toml:11:10: key 'demand.vehicles[0].origin': expected a branch index", "got true"});
+  expect_parts(error_of(veh + "destination = 0\n"),
+               {"bad.toml:10:1: key 'demand.vehicles[0].origin': expected a branch index or name, "
+                "got nothing"});
+  expect_parts(error_of(veh + "origin = 0\ndestination = 1\nrelease_time = -1\n"),
+               {"bad.toml:13:16: key 'demand.vehicles[0].release_time': expected a number >= 0"});
+  expect_parts(error_of(veh + "origin = 0\ndestination = 1\nrelease_time = inf\n"),
+               {"bad.toml:13:16: key 'demand.vehicles[0].release_time': expected a finite number"});
+  expect_parts(error_of(veh + "origin = 0\ndestination = 1\nlateral = 7.5\n"),
+               {"bad.toml:13:11: key 'demand.vehicles[0].lateral': expected a number in [0, 7]"});
+  expect_parts(error_of(veh + "origin = 0\ndestination = 1\nlateral = -0.5\n"),
+               {"bad.toml:13:11: key 'demand.vehicles[0].lateral'", "expected"});
+  expect_parts(error_of(veh + "origin = 0\ndestination = 1\nspeed = 26\n"),
+               {"bad.toml:13:9: key 'demand.vehicles[0].speed': expected a number in [0, "
+                "vehicle.v_max = 25]"});
+  // unnamed branches: a name cannot match
+  expect_parts(
+      error_of("[[geometry.branches]]\n[[demand.vehicles]]\norigin = \"x\"\ndestination = 0\n"),
+      {"bad.toml:3:10: key 'demand.vehicles[0].origin'", "no branch has a name"});
+}
+
+TEST(ScenarioIo, OverridesApply) {
+  const ScenarioDef d = parse_scenario(
+      base(), "ok.toml",
+      {"controller.circular.mu1=12", "simulation.seed=3", "geometry.outer_radius=90",
+       " speed.v_star = 11.5 ", "geometry.branches[1].entry_width=8", "name=\"renamed\"",
+       "simulation.stop_on_collision=true", "controller.circular.mu1=13"});
+  EXPECT_EQ(d.params.circular.mu1, 13.0);  // the last --set wins
+  EXPECT_EQ(d.params.simulation.seed, 3U);
+  EXPECT_EQ(d.geometry.outer_radius, 90.0);
+  EXPECT_EQ(d.params.speed.v_star, 11.5);
+  EXPECT_EQ(d.geometry.branches[1].entry_width, 8.0);
+  EXPECT_EQ(d.name, "renamed");
+  EXPECT_TRUE(d.params.simulation.stop_on_collision);
+  // a whole table as an inline table
+  const ScenarioDef e =
+      parse_scenario(base(), "ok.toml", {"controller.straight.entering={mu1=1, mu2=2}"});
+  EXPECT_EQ(e.params.straight.entering.mu1, 1.0);
+  EXPECT_EQ(e.params.straight.entering.mu2, 2.0);
+  // a demand vehicle's origin by name
+  const ScenarioDef f =
+      parse_scenario(base() + "[[demand.vehicles]]\norigin = 0\ndestination = 0\n", "ok.toml",
+                     {"demand.vehicles[0].origin=\"B\""});
+  EXPECT_EQ(f.demand.vehicles[0].origin, 1);
+}
+
+TEST(ScenarioIo, OverrideErrorsNameTheSet) {
+  expect_parts(
+      error_of(base(), {"controller.circular.mu9=1"}),
+      {"--set controller.circular.mu9: unknown key 'controller.circular.mu9'", "expected one of"});
+  expect_parts(error_of(base(), {"contoller.circular.mu1=1"}),
+               {"--set contoller.circular.mu1: unknown key 'contoller'"});
+  expect_parts(error_of(base(), {"controller.circular={mu9=5}"}),
+               {"--set controller.circular: unknown key 'controller.circular.mu9'"});
+  expect_parts(error_of(base(), {"simulation.seed=1.5"}),
+               {"--set simulation.seed: key 'simulation.seed': expected an integer >= 0, got 1.5"});
+  expect_parts(error_of(base(), {"vehicle.length=\"long\""}),
+               {"--set vehicle.length: key 'vehicle.length': expected a number, got \"long\""});
+  expect_parts(error_of(base(), {"controller.circular.mu1=-3"}),
+               {"--set controller.circular.mu1: key 'controller.circular.mu1': expected a number > "
+                "0, got -3"});
+  // an override that breaks a constraint on another key is still named
+  expect_parts(error_of(base(), {"geometry.outer_radius=40"}),
+               {"--set geometry.outer_radius: key 'geometry.inner_radius': expected a number < "
+                "geometry.outer_radius (40)"});
+  expect_parts(error_of(base(), {"vehicle.width=6.9"}),
+               {"--set vehicle.width: key 'geometry.branches[0].entry_width'", "expected"});
+  expect_parts(error_of(base(), {"vehicle.v_max=10"}), {"--set vehicle.v_max: key 'speed.v_star'"});
+  expect_parts(error_of(base(), {"geometry.branches[1].angle_deg=5"}),
+               {"--set geometry.branches[1].angle_deg: key 'geometry.branches[1]'", "overlap"});
+  // malformed
+  expect_parts(error_of(base(), {"controller.circular.mu1"}),
+               {"--set controller.circular.mu1: expected key=value"});
+  expect_parts(error_of(base(), {"=3"}), {"--set =3: expected key=value"});
+  expect_parts(error_of(base(), {"controller..mu1=3"}),
+               {"--set controller..mu1: expected a dotted key"});
+  expect_parts(
+      error_of(base(), {"controller.circular.mu1="}),
+      {"--set controller.circular.mu1: key 'controller.circular.mu1': expected a TOML value"});
+  expect_parts(error_of(base(), {"controller.circular.mu1=abc"}),
+               {"--set controller.circular.mu1:", "expected a TOML value", "got \"abc\""});
+  expect_parts(error_of(base(), {"controller.circular.mu1=1\nx = 2"}),
+               {"--set controller.circular.mu1:", "expected"});
+  expect_parts(error_of(base(), {"geometry.branches[5].angle_deg=1"}),
+               {"--set geometry.branches[5].angle_deg: key 'geometry.branches'",
+                "expected an array with an element [5]"});
+  expect_parts(
+      error_of(base(), {"geometry.inner_radius.x=1"}),
+      {"--set geometry.inner_radius.x: key 'geometry.inner_radius': expected a table, got 46"});
+  expect_parts(error_of(base(), {"geometry.branches[0]=1"}),
+               {"--set geometry.branches[0]: expected a dotted key"});
+}
+
+TEST(ScenarioIo, LoadFromFileAndMissingFile) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("lanefree_scenario_io_" + std::to_string(std::random_device{}()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "two_branches.toml").string();
+  {
+    std::ofstream out(path);
+    out << base() << "[simulation]\nduration = 30\n";
+  }
+  const ScenarioDef d = load_scenario(path, {"simulation.seed=7"});
+  EXPECT_EQ(d.name, "two_branches");
+  EXPECT_EQ(d.source_path, path);
+  EXPECT_EQ(d.params.simulation.duration, 30.0);
+  EXPECT_EQ(d.params.simulation.seed, 7U);
+  {
+    std::ofstream out(path);
+    out << base() << "[simulation]\nduration = -30\n";
+  }
+  try {
+    load_scenario(path);
+    ADD_FAILURE() << "no error";
+  } catch (const ScenarioError& e) {
+    expect_parts(e.what(), {path + ":11:12: key 'simulation.duration': expected a number > 0"});
+  }
+  std::filesystem::remove_all(dir);
+
+  const std::string missing = (dir / "nope.toml").string();
+  try {
+    load_scenario(missing);
+    ADD_FAILURE() << "no error";
+  } catch (const ScenarioError& e) {
+    expect_parts(e.what(), {missing, "cannot open"});
+  }
+}
+
+TEST(ScenarioIo, EtoileLoads) {
+  const ScenarioDef d = load_scenario(etoile_path());
+  EXPECT_EQ(d.name, "etoile");
+  EXPECT_EQ(d.geometry.inner_radius, 46.0);
+  EXPECT_EQ(d.geometry.outer_radius, 84.0);
+  ASSERT_EQ(d.geometry.branches.size(), 12U);
+  EXPECT_EQ(d.geometry.branches[0].name, "Champs-Elysees");
+  EXPECT_EQ(d.geometry.branches[0].angle_deg, 0.0);
+  EXPECT_EQ(d.geometry.branches[0].entry_width, 13.92);
+  EXPECT_EQ(d.geometry.branches[4].entry_width, 8.79);
+  EXPECT_EQ(d.geometry.branches[4].exit_width, 4.40);
+  EXPECT_EQ(d.geometry.branches[11].angle_deg, 328.8);
+  for (const auto& b : d.geometry.branches) EXPECT_EQ(b.length, 65.0);
+  EXPECT_TRUE(d.demand.vehicles.empty());
+
+  // the parameters written out in the file are exactly the code's defaults
+  auto strip = [](nlohmann::json j) {
+    for (const char* k : {"name", "source_path", "geometry", "demand"}) j.erase(k);
+    return j;
+  };
+  EXPECT_EQ(strip(scenario_to_json(d)), strip(scenario_to_json(ScenarioDef{})));
+}
+
+// every parameter appears in etoile.toml, so users see all they can tune,
+// and every JSON key path is accepted back as a --set
+TEST(ScenarioIo, EtoileWritesOutEveryParameter) {
+  const toml::table file = toml::parse(read_text(etoile_path()), etoile_path());
+  auto j = scenario_to_json(ScenarioDef{});
+  for (const char* k : {"name", "source_path", "geometry", "demand"}) j.erase(k);
+  std::vector<std::string> overrides;
+  const auto flat = j.flatten();  // "/controller/circular/mu1" -> value
+  for (auto it = flat.begin(); it != flat.end(); ++it) {
+    std::string dotted = it.key().substr(1);
+    for (char& c : dotted) {
+      if (c == '/') c = '.';
+    }
+    EXPECT_TRUE(file.at_path(dotted)) << dotted << " is not written out in etoile.toml";
+    overrides.push_back(dotted + "=" + it.value().dump());
+  }
+  EXPECT_GT(overrides.size(), 60U);
+  EXPECT_NO_THROW(load_scenario(etoile_path(), overrides));
+}
+
+// random byte mutations of a valid file: succeed or throw ScenarioError, nothing else
+TEST(ScenarioIo, FuzzedInputNeverCrashes) {
+  std::string valid = read_text(etoile_path());
+  const auto empty = valid.find("vehicles = []");
+  ASSERT_NE(empty, std::string::npos);
+  valid.replace(empty, 13,
+                "[[demand.vehicles]]\nrelease_time = 1\norigin = \"Foch\"\ndestination = 3\n"
+                "lateral = 2\nspeed = 5\n");
+  ASSERT_NO_THROW(parse_scenario(valid, "fuzz.toml"));
+  std::mt19937 rng(12345);
+  const std::string alphabet = "=[]{}\".,#\n 0123456789-+.eEinfatrsu_abcxyz\x01\xff\xc3\xa9";
+  int accepted = 0;
+  for (int iter = 0; iter < 1500; ++iter) {
+    std::string text = valid;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t pos = rng() % text.size();
+      const char c = alphabet[rng() % alphabet.size()];
+      switch (rng() % 4) {
+        case 0:
+          text[pos] = c;
+          break;
+        case 1:
+          text.insert(text.begin() + static_cast<std::ptrdiff_t>(pos), c);
+          break;
+        case 2:
+          text.erase(pos, 1 + rng() % 8);
+          break;
+        default:
+          text[pos] = static_cast<char>(rng() % 256);
+          break;
+      }
+    }
+    try {
+      parse_scenario(text, "fuzz.toml");
+      ++accepted;
+    } catch (const ScenarioError& e) {
+      EXPECT_TRUE(contains(e.what(), "fuzz.toml")) << e.what();
+    }
+  }
+  // mutations inside comments keep the file valid, so some must pass
+  EXPECT_GT(accepted, 0);
+
+  // overrides built from random fragments
+  const std::vector<std::string> keys = {"controller.circular.mu1",
+                                         "geometry.branches[3].angle_deg",
+                                         "demand.vehicles[0].origin",
+                                         "x",
+                                         "a.b[",
+                                         "simulation"};
+  const std::vector<std::string> values = {"1",   "-1", "\"Foch\"", "{a=1}", "[1,2]",
+                                           "nan", "",   "=",        "[[x]]"};
+  for (int iter = 0; iter < 300; ++iter) {
+    const std::string o = keys[rng() % keys.size()] + "=" + values[rng() % values.size()];
+    try {
+      parse_scenario(valid, "fuzz.toml", {o});
+    } catch (const ScenarioError&) {
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lanefree
