@@ -34,6 +34,39 @@ double viscous_kernel(double d, double q, double lambda) {
   return d < lambda ? q * (lambda - d) * (lambda - d) : 0.0;
 }
 
+AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
+  AuraPolar out;
+  out.ri = norm(ego);
+  out.phii = std::atan2(ego.y, ego.x);
+  out.rj = norm(other);
+  out.phij = std::atan2(other.y, other.x);
+  if (std::abs(s_d) < 1e-9) return out;
+  // (42)-(43): lines through both vehicles at angle phi + s_d_i; centre where they cross
+  const Vec2 ui = unit(out.phii + s_d);
+  const Vec2 uj = unit(out.phij + s_d);
+  const double den = cross(ui, uj);
+  if (std::abs(den) < 1e-9) return out;  // parallel lines: keep the roundabout frame
+  const double t = cross(other - ego, uj) / den;
+  const Vec2 c = ego + t * ui;
+  // the centre must lie on the inner side of the ego (as the roundabout centre
+  // does) and not between the two vehicles, where the distance would collapse
+  // (Appendix B); otherwise the roundabout frame is kept (decisions.md D14)
+  if (t >= 0.0 || dot(ego - c, other - c) <= 0.0) return out;
+  // (44)
+  out.ri = norm(ego - c);
+  out.phii = std::atan2(ego.y - c.y, ego.x - c.x);
+  out.rj = norm(other - c);
+  out.phij = std::atan2(other.y - c.y, other.x - c.x);
+  out.transformed = true;
+  return out;
+}
+
+double aura_distance(const AuraPolar& a, double p) {
+  // (45)
+  const double dr = a.ri - a.rj;
+  return std::sqrt(p * dr * dr + 2.0 * a.ri * a.rj * (1.0 - std::cos(wrap_pi(a.phii - a.phij))));
+}
+
 NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
                          std::span<const NeighborObs> neighbors, const StraightNlfcParams& p,
                          const StraightPhaseGains& g, const VehicleParams& vp) {
@@ -81,27 +114,25 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   // interaction terms use the front-axle aura centre
   const double xf = ego.x + sigma * std::cos(ego.theta);
   const double yf = ego.y + sigma * std::sin(ego.theta);
-  const double rf = std::hypot(xf, yf);
-  const double phif = std::atan2(yf, xf);
   const double gamma1 = p.gamma1_0 + p.gamma1_v * v;
   double phi_sum = 0.0;     // sum V' r_j sin(phi_i - phi_j) / d
   double lambda_int = 0.0;  // - sum (p (r_i - r_j) + r_j (1 - cos)) V' / d
   double M = 0.0;           // sum kappa(d) (g2(sin s_j) - g2(sin s_i)), g2 = identity
   for (const NeighborObs& nb : neighbors) {
-    const double rj = std::hypot(nb.xf, nb.yf);
-    const double phij = std::atan2(nb.yf, nb.xf);
-    const double dphi = wrap_pi(phif - phij);
-    const double dr = rf - rj;
-    const double d = std::sqrt(p.p * dr * dr + 2.0 * rf * rj * (1.0 - std::cos(dphi)));  // (15)
+    // Appendix B aura aligned with the ego's desired deviation
+    const AuraPolar ap = aura_coordinates({xf, yf}, {nb.xf, nb.yf}, s_d);
+    const double dphi = wrap_pi(ap.phii - ap.phij);
+    const double dr = ap.ri - ap.rj;
+    const double d = aura_distance(ap, p.p);  // (45), (15) when s_d = 0
     if (d < 1e-9) continue;
     const double vd = nb.weight * potential_derivative(d, gamma1, g.gamma2, p.gamma3);
-    phi_sum += vd * rj * std::sin(dphi) / d;
-    lambda_int -= (p.p * dr + rj * (1.0 - std::cos(dphi))) * vd / d;
-    const double sj = wrap_pi(nb.theta - (phij + 0.5 * kPi));
+    phi_sum += ap.ri * vd * ap.rj * std::sin(dphi) / d;
+    lambda_int -= (p.p * dr + ap.rj * (1.0 - std::cos(dphi))) * vd / d;
+    const double sj = wrap_pi(nb.theta - (std::atan2(nb.yf, nb.xf) + 0.5 * kPi));
     M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - std::sin(me.s));
   }
   // (14) Phi; G is off as in the paper
-  const double Phi = rf / omega_star * phi_sum;
+  const double Phi = phi_sum / omega_star;
   const double c_max = vp.v_max / (vp.v_max - v_star);
   // (14) K with the speed gain (docs/decisions.md D3, D4)
   const double K = p.mu1 + Phi + smooth_ramp(-c_max * Phi, p.epsilon);

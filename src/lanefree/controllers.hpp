@@ -41,6 +41,20 @@ double smooth_ramp(double x, double epsilon);
 // (16) orientation viscous kernel
 double viscous_kernel(double d, double q, double lambda);
 
+// Appendix B: polar coordinates of an ego/neighbour pair (front-axle points)
+// about the centre where the two lines through the vehicles at angle phi + s_d
+// of the ego cross (42)-(44). s_d = 0 gives the roundabout's own polar frame.
+struct AuraPolar {
+  double ri = 0.0;
+  double phii = 0.0;
+  double rj = 0.0;
+  double phij = 0.0;
+  bool transformed = false;  // false: the fallback (roundabout-centred) frame was used
+};
+AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d);
+// (45) / (15) elliptic distance in those coordinates
+double aura_distance(const AuraPolar& a, double p);
+
 // (9)-(10) straight NLFC in the skewed frame of the desired orientation theta_d.
 NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
                          std::span<const NeighborObs> neighbors, const StraightNlfcParams& p,

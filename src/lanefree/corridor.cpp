@@ -110,6 +110,8 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   } else if (chord_clear) {
     c.kind = OdKind::Visible;
     c.chord_nrm = unit(bo.angle + 0.5 * c.total);
+    // the chord leaves lat * tan(total/2) of room at the mouth for a vehicle at lateral lat
+    c.entry_lateral_min = std::min(cp.mouth_clearance / std::tan(0.5 * c.total), bo.entry_width);
   } else {
     c.kind = OdKind::Invisible;
     const double a_j = bd.angle - c.phi_b;
@@ -201,7 +203,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   const Constraint outer = circle(Constraint::Kind::InsideCircle, R - off.outer);
   // branch edges and medians, offset into the allowed side
   const Constraint entry_edge = half_plane((bo.entry_width - off.line) * bo.n, -1.0 * bo.n);
-  const Constraint entry_median = half_plane(off.line * bo.n, bo.n);
+  const Constraint entry_median = half_plane(std::max(off.line, c.entry_lateral_min) * bo.n, bo.n);
   const Constraint exit_edge = half_plane((-bd.exit_width + off.line) * bd.n, bd.n);
   const Constraint exit_median = half_plane(-off.line * bd.n, -1.0 * bd.n);
   const Vec2 q_in = std::sqrt(R * R - bo.entry_width * bo.entry_width) * bo.a + bo.entry_width * bo.n;

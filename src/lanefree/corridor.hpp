@@ -73,6 +73,9 @@ struct Corridor {
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
   Vec2 approach_p0;         // invisible: inner point of the approach line
   Vec2 approach_nrm;        // invisible: normal of the approach line into the corridor
+  // m from the median: lowest lateral position on the entry branch from which the
+  // ring part can be reached (visible ODs: mouth_clearance / tan(total/2)); 0 otherwise
+  double entry_lateral_min = 0.0;
 
   // Reference point inside the corridor; `progress` is the vehicle's unwrapped
   // counter-clockwise angle from the origin axis (needed for U-turns).

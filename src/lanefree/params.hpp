@@ -45,6 +45,8 @@ struct SimulationParams {
   std::uint64_t seed = 1;     // random generator seed (alpha draws, demand)
   bool stop_on_collision = false;
   double offroad_tolerance = 0.05;  // m, body-off-road audit tolerance
+  // pairs whose potential (11) is below this fraction of its peak are not evaluated
+  double interaction_tolerance = 1e-3;
 };
 
 // [speed]
@@ -115,6 +117,9 @@ struct CorridorParams {
   double alpha_min = 0.2;         // range of the per-vehicle weight alpha of (27)
   double alpha_max = 0.55;
   double next_arc_fraction = 0.5; // next-branch OD: inner arc at R_out - f*(R_out-R_in)
+  // visible ODs: radial room (m) between the chord and the outer circle that an
+  // entering vehicle's lateral position must leave it at the mouth (decisions.md D12)
+  double mouth_clearance = 2.0;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C
@@ -124,8 +129,26 @@ struct DensityParams {
   double eta = 1.0;
   double sigma_safety = 3.5;
   double w_safety = 2.0;
-  double lambda_s = 1.3;
-  double lambda_r = 0.02;
+  double lambda_s = 1.3;   // m/s, slope of (17)
+  double lambda_r = 0.02;  // rad/s, slope of (19)
+  // the ring sector whose density rho_sec slows entering vehicles in (20)
+  // (not sized in the paper, note 5): from sector_upstream_deg clockwise of the
+  // entry axis to sector_downstream_deg beyond the entry mouth, full ring width
+  double sector_upstream_deg = 20.0;
+  double sector_downstream_deg = 5.0;
+  double min_desired_speed = 0.5;  // m/s, floor of the adaptive desired speed
+};
+
+// [policy] who has priority where entering and rotating vehicles meet (Section VI.C)
+struct PolicyParams {
+  bool entering_priority = false;  // false: rotating vehicles first, with (20)
+  double entering_factor = 3.0;    // entering priority: potential of entering vehicles as seen by rotating ones
+};
+
+// [release] how demand vehicles appear at the branch ends
+struct ReleaseParams {
+  bool random_lateral = true;   // lateral position drawn uniformly across the entry half (else its centre)
+  double clear_distance = 3.0;  // m, free road needed ahead of the released body (else it queues)
 };
 
 // [safety] longitudinal safety controller (35)-(38), Appendix D
@@ -164,6 +187,8 @@ struct Params {
   CorridorParams corridor;
   DensityParams density;
   SafetyParams safety;
+  PolicyParams policy;
+  ReleaseParams release;
 };
 
 struct ScenarioDef {

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 
 bool audit_passed(const Audit& a) {
   return a.collision_events == 0 && a.offroad_steps == 0 && a.corridor_violations == 0 &&
-         a.wrong_exits == 0 && a.unfinished == 0 && a.numerical_issues == 0;
+         a.wrong_exits == 0 && a.unfinished == 0 && a.numerical_issues == 0 && a.dev_beyond_theta == 0;
 }
 
 nlohmann::json audit_to_json(const Audit& a) {
@@ -51,6 +51,10 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["orientation_beyond_theta_vehicle_steps"] = a.dev_beyond_theta;
   j["vehicle_steps"] = a.vehicle_steps;
   j["neighbor_pairs_evaluated"] = a.neighbor_pairs;
+  j["neighbor_pairs_per_step"] = a.vehicle_steps > 0 ? static_cast<double>(a.neighbor_pairs) / static_cast<double>(a.vehicle_steps) : 0.0;
+  j["safety_active_vehicle_steps"] = a.safety_active;
+  j["max_queue_per_entrance"] = a.max_queue;
+  j["queue_vehicle_seconds"] = a.queue_vehicle_seconds;
   return j;
 }
 
@@ -172,12 +176,13 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   sim.finalize();
 
   // trips.csv
-  std::string trips = "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,corridor_violation_steps,offroad_steps\n";
+  std::string trips = "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,corridor_violation_steps,offroad_steps,entered_time,queued,lateral\n";
   for (const Trip& t : sim.trips()) {
     const double tt = std::isfinite(t.exit_time) ? t.exit_time - t.release_time : NAN;
-    trips += fmt::format("{},{},{},{:.3f},{},{},{},{:.3f},{:.6f},{},{}\n", t.id, t.origin, t.destination, t.release_time,
+    trips += fmt::format("{},{},{},{:.3f},{},{},{},{:.3f},{:.6f},{},{},{},{:.3f},{:.3f}\n", t.id, t.origin, t.destination, t.release_time,
                          fmt_opt(t.exit_time), t.exit_branch >= 0 ? std::to_string(t.exit_branch) : "",
-                         fmt_opt(tt), t.distance, t.alpha, t.corridor_violations, t.offroad_steps);
+                         fmt_opt(tt), t.distance, t.alpha, t.corridor_violations, t.offroad_steps,
+                         fmt_opt(t.entered_time), t.queued, t.lateral);
     res.exited += t.exit_branch >= 0;
   }
   write_text(dir.path() / "trips.csv", trips);

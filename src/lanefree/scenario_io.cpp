@@ -54,6 +54,7 @@ void simulation_fields(P& p, F& f) {
   f("seed", p.seed);
   f("stop_on_collision", p.stop_on_collision);
   f("offroad_tolerance", p.offroad_tolerance);
+  f("interaction_tolerance", p.interaction_tolerance);
 }
 
 template <class P, class F>
@@ -119,6 +120,7 @@ void corridor_fields(P& p, F& f) {
   f("alpha_min", p.alpha_min);
   f("alpha_max", p.alpha_max);
   f("next_arc_fraction", p.next_arc_fraction);
+  f("mouth_clearance", p.mouth_clearance);
 }
 
 template <class P, class F>
@@ -130,6 +132,21 @@ void density_fields(P& p, F& f) {
   f("w_safety", p.w_safety);
   f("lambda_s", p.lambda_s);
   f("lambda_r", p.lambda_r);
+  f("sector_upstream_deg", p.sector_upstream_deg);
+  f("sector_downstream_deg", p.sector_downstream_deg);
+  f("min_desired_speed", p.min_desired_speed);
+}
+
+template <class P, class F>
+void policy_fields(P& p, F& f) {
+  f("entering_priority", p.entering_priority);
+  f("entering_factor", p.entering_factor);
+}
+
+template <class P, class F>
+void release_fields(P& p, F& f) {
+  f("random_lateral", p.random_lateral);
+  f("clear_distance", p.clear_distance);
 }
 
 template <class P, class F>
@@ -159,6 +176,8 @@ void param_sections(P& p, F& f) {
   f.table("corridor", [&](auto& g) { corridor_fields(p.corridor, g); });
   f.table("density", [&](auto& g) { density_fields(p.density, g); });
   f.table("safety", [&](auto& g) { safety_fields(p.safety, g); });
+  f.table("policy", [&](auto& g) { policy_fields(p.policy, g); });
+  f.table("release", [&](auto& g) { release_fields(p.release, g); });
 }
 
 template <class P, class F>
@@ -709,6 +728,15 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("safety.D0_straight", sf.D0_straight);
   c.positive("safety.D1_straight", sf.D1_straight);
   c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
+
+  c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
+  c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);
+  c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star, "density.min_desired_speed",
+            d.min_desired_speed, fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
+  c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
+  c.open("simulation.interaction_tolerance", p.simulation.interaction_tolerance, 0.0, 0.5);
+  c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
+  c.non_negative("release.clear_distance", p.release.clear_distance);
 }
 
 double wrap_deg(double a) {

@@ -26,14 +26,32 @@ Model::Model(const ScenarioDef& def)
     : scenario(def),
       geometry(def.geometry),
       offsets(body_offsets(geometry, def.params.vehicle, def.params.boundary)) {
+  const Params& P = def.params;
   const int n = geometry.branch_count();
   corridors.reserve(static_cast<size_t>(n * n));
   for (int o = 0; o < n; ++o)
-    for (int d = 0; d < n; ++d) corridors.push_back(make_corridor(geometry, o, d, def.params.corridor));
+    for (int d = 0; d < n; ++d) corridors.push_back(make_corridor(geometry, o, d, P.corridor));
+  for (int k = 0; k < n; ++k) sectors.push_back(entry_sector(geometry, k, P.density));
+  rho_max = max_density(P.vehicle, P.density);
+  // (11): |V'(d)| / gamma1 = 1 / (1 + exp(d / gamma2 - gamma3)) < tol  for  d > gamma2 (gamma3 + ln(1/tol - 1));
+  // the elliptic distances (10), (15), (45) are never shorter than the Euclidean one
+  const double tol = P.simulation.interaction_tolerance;
+  auto reach = [tol](double g2, double g3) { return g2 * (g3 + std::log(1.0 / tol - 1.0)); };
+  interaction_cutoff = std::max({reach(P.straight.gamma2, P.straight.gamma3),
+                                 reach(P.circular.rotating.gamma2, P.circular.gamma3),
+                                 reach(P.circular.entering.gamma2, P.circular.gamma3),
+                                 reach(P.circular.exiting.gamma2, P.circular.gamma3), P.circular.lambda});
+  extent = geometry.outer_radius();
+  for (const Branch& b : geometry.branches())
+    extent = std::max(extent, b.end_along + b.entry_width + b.exit_width + P.vehicle.length);
+  extent += 10.0;
 }
 
 namespace {
 
+// m kept from the entry edge at release by vehicles of visible ODs, which turn
+// right at once after the mouth corner (D11)
+constexpr double kCornerRoom = 1.0;
 // m driven over which the entering hand-over offset returns to zero (D5)
 constexpr double kEntryRelaxLength = 10.0;
 
@@ -46,17 +64,18 @@ Zone zone_of(Phase p) {
 }
 
 // What one vehicle decides this step: a pure function of the model, its own
-// state and its neighbours.
+// state and what it senses of its neighbours.
 struct Decision {
   double F = 0.0;
   double delta = 0.0;
-  double s_d = 0.0;
   double deviation = 0.0;  // orientation error against the phase's desired orientation
+  double v_desired = 0.0;  // adaptive desired speed used
   bool accel_clipped = false;
   bool steer_clipped = false;
   bool speed_capped = false;
   bool boundary_active = false;
   bool crossed = false;
+  bool safety_active = false;
   bool numerical = false;
 };
 
@@ -67,52 +86,61 @@ struct EgoContext {
   int destination;
   int leaving_by;
   double progress;
-  double alpha;
-  double ref_offset;  // rad, added to s_d during the entering hand-over
+  double s_d;       // desired deviation (ring phases), rad
+  double s_d_rate;  // rad/s
+  double rho_sec;   // density of the sector ahead of the own entrance (entering vehicles)
+  MotionObs motion;
 };
 
-Decision decide(const Model& m, const EgoContext& ego, std::span<const NeighborObs> neighbors) {
+// Everything the ego senses of the others this step.
+struct Senses {
+  std::span<const NeighborObs> neighbors;  // within the interaction cut-off
+  std::span<const MotionObs> obstacles;    // candidates for the safety controller
+  std::span<const Body> bodies;            // for the local density
+};
+
+Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const Params& P = m.params();
   const VehicleParams& vp = P.vehicle;
   const Roundabout& g = m.geometry;
   const Corridor& cor = m.corridor(ego.origin, ego.destination);
-  const double v_star = P.speed.v_star;
+  const bool ring = zone_of(ego.phase) == Zone::Ring;
   Decision d;
+  // adaptive desired speed (17)-(20) from the local density of Appendix C
+  const Vec2 p{ego.obs.x, ego.obs.y};
+  double v_star = P.speed.v_star;
+  if (!sn.bodies.empty()) {
+    const Body rect = density_rectangle(p, ego.obs.theta, vp.length, P.density);
+    const double rho = local_density(rect, sn.bodies, g);
+    v_star = ring ? adaptive_speed_ring(v_star, norm(p), rho, m.rho_max, P.density)
+                  : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
+  }
+  if (ego.phase == Phase::EntryBranch && !P.policy.entering_priority)
+    v_star = std::min(v_star, sector_speed(P.speed.v_star, ego.rho_sec, m.rho_max, P.density));  // (20)
+  d.v_desired = v_star;
+
   NlfcOutput nl;
   switch (ego.phase) {
     case Phase::EntryBranch: {
       const double theta_d = g.branch(ego.origin).angle + kPi;  // inbound along the axis
-      nl = straight_nlfc(ego.obs, theta_d, v_star, neighbors, P.straight, P.straight.entering, vp);
+      nl = straight_nlfc(ego.obs, theta_d, v_star, sn.neighbors, P.straight, P.straight.entering, vp);
       d.deviation = wrap_pi(ego.obs.theta - theta_d);
       break;
     }
     case Phase::ExitBranch: {
       const int b = ego.leaving_by >= 0 ? ego.leaving_by : ego.destination;
       const double theta_d = g.branch(b).angle;
-      nl = straight_nlfc(ego.obs, theta_d, v_star, neighbors, P.straight, P.straight.exiting, vp);
+      nl = straight_nlfc(ego.obs, theta_d, v_star, sn.neighbors, P.straight, P.straight.exiting, vp);
       d.deviation = wrap_pi(ego.obs.theta - theta_d);
       break;
     }
     default: {
-      const Polar pol = to_polar(ego.obs.x, ego.obs.y, ego.obs.theta);
-      const double remaining = std::max(0.0, cor.exit_total - ego.progress);
-      d.s_d = desired_deviation(ego.alpha, pol.r, pol.phi, remaining, g.inner_radius(), g.outer_radius()) +
-              ego.ref_offset;
-      // rate of s_d along the current heading, by a finite difference over one step
-      const double dt = P.simulation.dt;
-      const double step_len = std::max(ego.obs.v, 0.1) * dt;
-      const Vec2 ahead = Vec2{ego.obs.x, ego.obs.y} + step_len * unit(ego.obs.theta);
-      const double phi_a = std::atan2(ahead.y, ahead.x);
-      const double rem_a = std::max(0.0, remaining - wrap_pi(phi_a - pol.phi));
-      const double s_d_ahead =
-          desired_deviation(ego.alpha, norm(ahead), phi_a, rem_a, g.inner_radius(), g.outer_radius()) +
-          ego.ref_offset;
-      const double s_d_rate = wrap_pi(s_d_ahead - d.s_d) / (step_len / std::max(ego.obs.v, 0.1));
       const CircularPhaseGains& gains = ego.phase == Phase::RingEntering ? P.circular.entering
                                         : ego.phase == Phase::Rotating   ? P.circular.rotating
                                                                          : P.circular.exiting;
-      nl = circular_nlfc(ego.obs, d.s_d, s_d_rate, v_star, P.speed.omega_star, neighbors, P.circular, gains, vp);
-      d.deviation = wrap_pi(pol.s - d.s_d);
+      nl = circular_nlfc(ego.obs, ego.s_d, ego.s_d_rate, v_star, P.speed.omega_star, sn.neighbors, P.circular,
+                         gains, vp);
+      d.deviation = wrap_pi(to_polar(p.x, p.y, ego.obs.theta).s - ego.s_d);
       break;
     }
   }
@@ -121,8 +149,7 @@ Decision decide(const Model& m, const EgoContext& ego, std::span<const NeighborO
     nl.F = std::isfinite(nl.F) ? nl.F : vp.F_min;
     nl.tan_delta = std::isfinite(nl.tan_delta) ? nl.tan_delta : 0.0;
   }
-  // boundary controllers bound the curvature, then the input limits apply
-  const Vec2 p{ego.obs.x, ego.obs.y};
+  // lateral boundary controllers bound the curvature
   const Vec2 pf = p + vp.length * unit(ego.obs.theta);
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
   const BoundarySet set = boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets);
@@ -131,13 +158,23 @@ Decision decide(const Model& m, const EgoContext& ego, std::span<const NeighborO
   if (c < cb.lo || c > cb.hi) d.boundary_active = true;
   c = std::clamp(c, cb.lo, cb.hi);
   d.crossed = cb.crossed_hard || cb.crossed_soft;
+  // the longitudinal safety controller bounds the acceleration from above
+  double F = nl.F;
+  if (!sn.obstacles.empty()) {
+    const SafetyResult sr =
+        safety_limit(ego.motion, sn.obstacles, P.safety, vp, ring, g.outer_radius(), !P.policy.entering_priority);
+    if (sr.F_s < F) {
+      F = sr.F_s;
+      d.safety_active = true;
+    }
+  }
+  // input limits
   const double dmax = deg2rad(vp.delta_max_deg);
   double delta = std::atan(c * vp.length);
   if (std::abs(delta) > dmax) {
     d.steer_clipped = true;
     delta = std::clamp(delta, -dmax, dmax);
   }
-  double F = nl.F;
   if (F < vp.F_min || F > vp.F_max) {
     d.accel_clipped = true;
     F = std::clamp(F, vp.F_min, vp.F_max);
@@ -149,12 +186,14 @@ Decision decide(const Model& m, const EgoContext& ego, std::span<const NeighborO
 
 }  // namespace
 
-Simulation::Simulation(std::shared_ptr<const Model> model) : model_(std::move(model)) {
+Simulation::Simulation(std::shared_ptr<const Model> model)
+    : model_(std::move(model)), grid_(model_->extent, 20.0) {
   const ScenarioDef& sc = model_->scenario;
   const Params& P = sc.params;
   SplitMix64 rng(P.simulation.seed);
   const auto& dem = sc.demand.vehicles;
   trips_.reserve(dem.size());
+  const double side = 0.5 * P.vehicle.width + P.boundary.margin + 0.05;
   for (size_t i = 0; i < dem.size(); ++i) {
     const VehicleDemand& vd = dem[i];
     const Branch& bo = model_->geometry.branch(vd.origin);
@@ -163,10 +202,18 @@ Simulation::Simulation(std::shared_ptr<const Model> model) : model_(std::move(mo
     t.origin = vd.origin;
     t.destination = vd.destination;
     t.release_time = vd.release_time;
-    // release position and speed when not given: centre of the entry half at v*
-    t.lateral = vd.lateral.value_or(0.5 * bo.entry_width);
-    t.speed = vd.speed.value_or(P.speed.v_star);
+    // both draws are made for every trip so that one trip's options never shift another's numbers
+    const double u_lat = rng.uniform();
     t.alpha = P.corridor.alpha_min + (P.corridor.alpha_max - P.corridor.alpha_min) * rng.uniform();
+    // release position and speed when not given (decisions.md D11)
+    // visible ODs start inside the part of the entry half from which the chord
+    // corridor can be reached without clipping the mouth corner (D11)
+    const Corridor& cor = model_->corridor(vd.origin, vd.destination);
+    const double lo = std::max(side, cor.entry_lateral_min);
+    const double hi = bo.entry_width - side - (cor.kind == OdKind::Visible ? kCornerRoom : 0.0);
+    const double drawn = P.release.random_lateral && hi > lo ? lo + (hi - lo) * u_lat : 0.5 * bo.entry_width;
+    t.lateral = vd.lateral.value_or(drawn);
+    t.speed = vd.speed.value_or(P.speed.v_star);
     trips_.push_back(t);
   }
   release_order_.resize(trips_.size());
@@ -174,12 +221,20 @@ Simulation::Simulation(std::shared_ptr<const Model> model) : model_(std::move(mo
   std::stable_sort(release_order_.begin(), release_order_.end(), [&](int a, int b) {
     return trips_[static_cast<size_t>(a)].release_time < trips_[static_cast<size_t>(b)].release_time;
   });
+  queues_.resize(static_cast<size_t>(model_->geometry.branch_count()));
+  audit_.max_queue.assign(queues_.size(), 0);
+}
+
+size_t Simulation::queued() const {
+  size_t n = 0;
+  for (const auto& q : queues_) n += q.size();
+  return n;
 }
 
 bool Simulation::finished() const {
   if (stopped_) return true;
   if (state_.t >= model_->params().simulation.duration - 1e-9) return true;
-  return next_release_ >= release_order_.size() && state_.size() == 0;
+  return next_release_ >= release_order_.size() && state_.size() == 0 && queued() == 0;
 }
 
 void Simulation::step(std::vector<Row>& rows) {
@@ -197,10 +252,19 @@ void Simulation::add_vehicle(int ti) {
   const Branch& b = model_->geometry.branch(t.origin);
   const Vec2 p = b.end_along * b.a + t.lateral * b.n;
   t.released = true;
+  t.entered_time = state_.t;
+  // a vehicle released behind slower traffic starts at that traffic's speed
+  double v0 = t.speed;
+  for (size_t i = 0; i < state_.size(); ++i) {
+    const Vec2 q{state_.x[i], state_.y[i]};
+    if (state_.phase[i] == Phase::EntryBranch && norm(q - p) < 40.0 && dot(q - p, -1.0 * b.a) > 0.0 &&
+        std::abs(b.lateral(q) - t.lateral) < model_->params().vehicle.width + 1.0)
+      v0 = std::min(v0, state_.v[i]);
+  }
   state_.x.push_back(p.x);
   state_.y.push_back(p.y);
   state_.theta.push_back(wrap_pi(b.angle + kPi));
-  state_.v.push_back(t.speed);
+  state_.v.push_back(v0);
   state_.F.push_back(0.0);
   state_.delta.push_back(0.0);
   state_.progress.push_back(wrap_pi(std::atan2(p.y, p.x) - b.angle));
@@ -234,12 +298,40 @@ void Simulation::remove_vehicle(size_t i) {
   erase(state_.offroad);
 }
 
+bool Simulation::release_spot_free(const Trip& t) const {
+  // the new body plus clear_distance of road ahead of it must be free of other bodies
+  const Params& P = model_->params();
+  const Branch& b = model_->geometry.branch(t.origin);
+  const Vec2 p = b.end_along * b.a + t.lateral * b.n;
+  Body probe{p, wrap_pi(b.angle + kPi), P.vehicle.length + P.release.clear_distance, P.vehicle.width + 0.2};
+  probe.p = p - 0.1 * b.a;  // a little margin behind too
+  for (size_t i = 0; i < state_.size(); ++i) {
+    const Vec2 q{state_.x[i], state_.y[i]};
+    if (norm(q - p) > 3.0 * (P.vehicle.length + P.release.clear_distance) + P.vehicle.width) continue;
+    if (bodies_overlap(probe, {q, state_.theta[i], P.vehicle.length, P.vehicle.width})) return false;
+  }
+  return true;
+}
+
 void Simulation::release() {
+  // due trips join their entrance's queue in release-time order
   while (next_release_ < release_order_.size()) {
     const int ti = release_order_[next_release_];
-    if (trips_[static_cast<size_t>(ti)].release_time > state_.t + 1e-9) break;
-    add_vehicle(ti);
+    const Trip& t = trips_[static_cast<size_t>(ti)];
+    if (t.release_time > state_.t + 1e-9) break;
+    queues_[static_cast<size_t>(t.origin)].push_back(ti);
     ++next_release_;
+  }
+  // each queue releases its head while the release spot is free (first in, first out)
+  for (size_t k = 0; k < queues_.size(); ++k) {
+    auto& q = queues_[k];
+    while (!q.empty() && release_spot_free(trips_[static_cast<size_t>(q.front())])) {
+      add_vehicle(q.front());
+      q.pop_front();
+    }
+    audit_.max_queue[k] = std::max(audit_.max_queue[k], static_cast<int>(q.size()));
+    for (int ti : q) trips_[static_cast<size_t>(ti)].queued += model_->params().simulation.dt;
+    audit_.queue_vehicle_seconds += static_cast<double>(q.size()) * model_->params().simulation.dt;
   }
 }
 
@@ -256,7 +348,6 @@ void Simulation::update_phases() {
     const Corridor& c = m.corridor(t.origin, t.destination);
     const Vec2 p{state_.x[i], state_.y[i]};
     const Vec2 pf = p + sigma * unit(state_.theta[i]);
-    const double r = norm(p);
     const double remaining = c.exit_total - state_.progress[i];
     Phase& ph = state_.phase[i];
     const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
@@ -279,8 +370,9 @@ void Simulation::update_phases() {
         ph = remaining <= c.phi_b ? Phase::RingExiting : Phase::Rotating;
     }
     if (ph == Phase::Rotating && remaining <= c.phi_b) ph = Phase::RingExiting;
-    if (ph != Phase::EntryBranch && ph != Phase::ExitBranch && r > R) {
-      const int b = g.branch_at(p);
+    // ring -> branch hand-over when the front axle leaves the ring into a branch strip
+    if (ph != Phase::EntryBranch && ph != Phase::ExitBranch && norm(pf) > R) {
+      const int b = g.branch_at(pf);
       // the own entry mouth is not an exit right after entering (U-turns leave by it later)
       if (b >= 0 && !(b == t.origin && state_.progress[i] < kPi)) {
         ph = Phase::ExitBranch;
@@ -296,11 +388,17 @@ void Simulation::audit_state() {
   const VehicleParams& vp = P.vehicle;
   const size_t n = state_.size();
   audit_.vehicle_steps += static_cast<std::int64_t>(n);
-  // exact collisions among all pairs; the (39) pre-filter makes this cheap
+  // exact collisions: every pair within the (39) distance, found through the grid
+  grid_.build(state_.x, state_.y);
+  const double d_nc = no_collision_distance(vp.length, vp.width);
   std::vector<std::uint64_t> now;
+  std::vector<int> near;
   for (size_t i = 0; i < n; ++i) {
     const Body bi{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
-    for (size_t j = i + 1; j < n; ++j) {
+    grid_.query(state_.x[i], state_.y[i], d_nc + 1e-6, near);
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j <= i) continue;
       const Body bj{{state_.x[j], state_.y[j]}, state_.theta[j], vp.length, vp.width};
       if (!collide(bi, bj)) continue;
       const auto a = static_cast<std::uint64_t>(std::min(state_.trip[i], state_.trip[j]));
@@ -346,44 +444,115 @@ void Simulation::control(std::vector<Row>& rows) {
   const Model& m = *model_;
   const Params& P = m.params();
   const VehicleParams& vp = P.vehicle;
+  const Roundabout& g = m.geometry;
   const size_t n = state_.size();
-  // neighbours within the potential's reach (the spatial index comes with many vehicles)
-  const double reach = 120.0;
-  std::vector<double> newF(n), newDelta(n);
+  const double sigma = vp.length;
+  const double dt = P.simulation.dt;
+
+  // sense (1): every vehicle's desired orientation and motion class, from one snapshot
+  std::vector<MotionObs> motion(n);
+  std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
+  const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
   for (size_t i = 0; i < n; ++i) {
+    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+    const Corridor& cor = m.corridor(t.origin, t.destination);
+    const Vec2 p{state_.x[i], state_.y[i]};
+    const Phase ph = state_.phase[i];
+    MotionObs& mo = motion[i];
+    mo.id = t.id;
+    mo.p = p;
+    mo.front = p + sigma * unit(state_.theta[i]);
+    mo.theta = state_.theta[i];
+    mo.v = state_.v[i];
+    mo.entering = ph == Phase::EntryBranch || ph == Phase::RingEntering;
+    if (zone_of(ph) == Zone::Ring) {
+      const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
+      const double remaining = std::max(0.0, cor.exit_total - state_.progress[i]);
+      s_d[i] = desired_deviation(t.alpha, pol.r, pol.phi, remaining, g.inner_radius(), g.outer_radius()) +
+               state_.ref_offset[i];
+      // rate of s_d along the current heading, by a finite difference over one step (D8)
+      const double step_len = std::max(state_.v[i], 0.1) * dt;
+      const Vec2 ahead = p + step_len * unit(state_.theta[i]);
+      const double phi_a = std::atan2(ahead.y, ahead.x);
+      const double rem_a = std::max(0.0, remaining - wrap_pi(phi_a - pol.phi));
+      const double s_d_ahead =
+          desired_deviation(t.alpha, norm(ahead), phi_a, rem_a, g.inner_radius(), g.outer_radius()) +
+          state_.ref_offset[i];
+      s_d_rate[i] = wrap_pi(s_d_ahead - s_d[i]) / dt;
+      mo.theta_d = pol.phi + 0.5 * kPi + s_d[i];
+      mo.circular = std::abs(s_d[i]) < circ_thr;
+    } else {
+      const int b = ph == Phase::EntryBranch ? t.origin : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
+      mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
+      mo.circular = false;
+    }
+  }
+  // sense (2): density of the ring sector ahead of each entrance, for (20)
+  std::vector<double> rho_sec(m.sectors.size(), 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    if (zone_of(state_.phase[i]) != Zone::Ring) continue;
+    const Vec2 centre = Vec2{state_.x[i], state_.y[i]} + 0.5 * sigma * unit(state_.theta[i]);
+    for (size_t k = 0; k < m.sectors.size(); ++k)
+      if (m.sectors[k].contains(centre, g.inner_radius(), g.outer_radius())) rho_sec[k] += vp.length * vp.width;
+  }
+  for (size_t k = 0; k < m.sectors.size(); ++k) rho_sec[k] /= m.sectors[k].area;
+
+  // control: each vehicle decides from the snapshot (grid built by the audit stage)
+  std::vector<double> newF(n), newDelta(n);
+  std::vector<int> near;
+  std::vector<MotionObs> obstacles;
+  std::vector<Body> bodies;
+  const double density_reach = P.density.L + P.density.W + 2.0 * sigma;
+  for (size_t i = 0; i < n; ++i) {
+    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+    const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
+    const double d_th = ring ? P.safety.D0_circular + P.safety.D1_circular * state_.v[i]
+                             : P.safety.D0_straight + P.safety.D1_straight * state_.v[i];
+    const double reach = std::max({m.interaction_cutoff + 2.0 * sigma, d_th, density_reach});
+    grid_.query(state_.x[i], state_.y[i], reach, near);
     scratch_neighbors_.clear();
-    for (size_t j = 0; j < n; ++j) {
+    obstacles.clear();
+    bodies.clear();
+    const Vec2 fi = motion[i].front;
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
       if (j == i) continue;
-      const double dx = state_.x[j] - state_.x[i];
-      const double dy = state_.y[j] - state_.y[i];
-      if (dx * dx + dy * dy > reach * reach) continue;
-      NeighborObs nb;
-      nb.xf = state_.x[j] + vp.length * std::cos(state_.theta[j]);
-      nb.yf = state_.y[j] + vp.length * std::sin(state_.theta[j]);
-      nb.theta = state_.theta[j];
-      nb.v = state_.v[j];
-      scratch_neighbors_.push_back(nb);
+      const Vec2 pj{state_.x[j], state_.y[j]};
+      if (norm(motion[j].front - fi) <= m.interaction_cutoff) {
+        NeighborObs nb;
+        nb.xf = motion[j].front.x;
+        nb.yf = motion[j].front.y;
+        nb.theta = state_.theta[j];
+        nb.v = state_.v[j];
+        // entering priority: rotating vehicles see entering ones with an amplified potential
+        if (P.policy.entering_priority && motion[j].entering && !motion[i].entering)
+          nb.weight = P.policy.entering_factor;
+        scratch_neighbors_.push_back(nb);
+      }
+      if (norm(pj - motion[i].p) < d_th) obstacles.push_back(motion[j]);
+      if (norm(pj - motion[i].p) < density_reach) bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
     }
     audit_.neighbor_pairs += static_cast<std::int64_t>(scratch_neighbors_.size());
-    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     EgoContext ego{{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]},
                    state_.phase[i],
                    t.origin,
                    t.destination,
                    state_.leaving_by[i],
                    state_.progress[i],
-                   t.alpha,
-                   state_.ref_offset[i]};
-    Decision d = decide(m, ego, scratch_neighbors_);
+                   s_d[i],
+                   s_d_rate[i],
+                   rho_sec[static_cast<size_t>(t.origin)],
+                   motion[i]};
+    Decision d = decide(m, ego, {scratch_neighbors_, obstacles, bodies});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
-    const double F_cap = (vp.v_max - state_.v[i]) / P.simulation.dt;
+    const double F_cap = (vp.v_max - state_.v[i]) / dt;
     if (d.F > F_cap) {
       d.F = F_cap;
       d.speed_capped = true;
     }
     newF[i] = d.F;
     newDelta[i] = d.delta;
-    state_.s_d[i] = d.s_d;
+    state_.s_d[i] = s_d[i];
     const int pi = static_cast<int>(state_.phase[i]);
     audit_.max_dev[pi] = std::max(audit_.max_dev[pi], std::abs(d.deviation));
     double theta_max = 0.0;
@@ -400,6 +569,7 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.speed_cap_hits += d.speed_capped;
     audit_.boundary_active += d.boundary_active;
     audit_.bounds_crossed += d.crossed;
+    audit_.safety_active += d.safety_active;
     audit_.numerical_issues += d.numerical;
   }
   // two-phase update: every command was computed from the same snapshot

@@ -9,10 +9,15 @@
 #include <string>
 #include <vector>
 
+#include <deque>
+
 #include "lanefree/controllers.hpp"
 #include "lanefree/corridor.hpp"
+#include "lanefree/density.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/params.hpp"
+#include "lanefree/safety.hpp"
+#include "lanefree/spatial_grid.hpp"
 
 namespace lanefree {
 
@@ -27,6 +32,12 @@ struct Model {
   Roundabout geometry;
   std::vector<Corridor> corridors;  // index origin * branch_count + destination
   BodyOffsets offsets;
+  std::vector<Sector> sectors;  // per entrance, for rho_sec of (20)
+  double rho_max = 0.0;         // (18)
+  // m: beyond this front-to-front distance the potential (11) is below
+  // simulation.interaction_tolerance of its peak, and the pair is not evaluated
+  double interaction_cutoff = 0.0;
+  double extent = 0.0;  // m, half size of the square that holds the network
 
   explicit Model(const ScenarioDef& def);
   const Params& params() const { return scenario.params; }
@@ -48,6 +59,7 @@ struct Trip {
   double entered_time = std::numeric_limits<double>::quiet_NaN();
   double exit_time = std::numeric_limits<double>::quiet_NaN();
   int exit_branch = -1;
+  double queued = 0.0;    // s spent waiting at the branch end before release
   double distance = 0.0;  // m driven
   int corridor_violations = 0;  // steps with the reference point outside the corridor
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
@@ -98,6 +110,9 @@ struct Audit {
   std::int64_t first_collision_step = -1;
   std::int64_t vehicle_steps = 0;
   std::int64_t neighbor_pairs = 0;      // ego-neighbour pairs evaluated by the controllers
+  std::int64_t safety_active = 0;       // vehicle-steps where the safety controller lowered F
+  std::vector<int> max_queue;           // per entrance, vehicles waiting at the branch end
+  double queue_vehicle_seconds = 0.0;   // total waiting time at the branch ends
 };
 
 // One row of output: state at t and the controls applied from t to t + dt.
@@ -121,6 +136,7 @@ class Simulation {
   double time() const { return state_.t; }
   const WorldState& state() const { return state_; }
   const std::vector<Trip>& trips() const { return trips_; }
+  size_t queued() const;  // vehicles waiting at the branch ends now
   const Audit& audit() const { return audit_; }
   const Model& model() const { return *model_; }
   // close the books: count unfinished trips
@@ -137,11 +153,14 @@ class Simulation {
 
   void add_vehicle(int trip_index);
   void remove_vehicle(size_t i);
+  bool release_spot_free(const Trip& t) const;
 
   std::shared_ptr<const Model> model_;
   std::vector<Trip> trips_;
   std::vector<int> release_order_;  // trip indices by release time
   size_t next_release_ = 0;
+  std::vector<std::deque<int>> queues_;  // per entrance: trips due but not yet on the road (FIFO)
+  SpatialGrid grid_;
   WorldState state_;
   Audit audit_;
   std::vector<std::uint64_t> overlapping_;  // sorted pair keys overlapping at the last audit

@@ -1,0 +1,119 @@
+#include "lanefree/density.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lanefree {
+
+double polygon_area(const Vec2* poly, int n) {
+  double a = 0.0;
+  for (int i = 0; i < n; ++i) a += cross(poly[i], poly[(i + 1) % n]);
+  return 0.5 * std::abs(a);
+}
+
+namespace {
+int clip_half_plane(const Vec2* in, int n, Vec2 a, Vec2 b, Vec2* out) {
+  // keep the left side of the directed edge a -> b
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    const Vec2 p = in[i];
+    const Vec2 q = in[(i + 1) % n];
+    const double dp = cross(b - a, p - a);
+    const double dq = cross(b - a, q - a);
+    if (dp >= 0.0) out[m++] = p;
+    if ((dp >= 0.0) != (dq >= 0.0)) out[m++] = p + (dp / (dp - dq)) * (q - p);
+  }
+  return m;
+}
+}  // namespace
+
+double rectangle_overlap_area(const Body& a, const Body& b) {
+  Vec2 ca[4], cb[4];
+  body_corners(a, ca);  // counter-clockwise
+  body_corners(b, cb);
+  Vec2 buf1[16], buf2[16];
+  int n = 4;
+  for (int i = 0; i < 4; ++i) buf1[i] = cb[i];
+  Vec2* cur = buf1;
+  Vec2* nxt = buf2;
+  for (int e = 0; e < 4 && n > 0; ++e) {
+    n = clip_half_plane(cur, n, ca[e], ca[(e + 1) % 4], nxt);
+    std::swap(cur, nxt);
+  }
+  return n >= 3 ? polygon_area(cur, n) : 0.0;
+}
+
+Body density_rectangle(Vec2 p, double theta, double vehicle_length, const DensityParams& dp) {
+  const Vec2 front = p + vehicle_length * unit(theta);
+  Body r;
+  r.theta = theta;
+  r.length = dp.L;
+  r.width = dp.W;
+  r.p = front - (1.0 - dp.eta) * dp.L * unit(theta);
+  return r;
+}
+
+double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g, double road_sample) {
+  double covered = 0.0;
+  for (const Body& o : others) covered += rectangle_overlap_area(rect, o);
+  if (covered <= 0.0) return 0.0;
+  // on-road share of the rectangle, by sampling cell centres
+  const int nl = std::max(1, static_cast<int>(std::round(rect.length / road_sample)));
+  const int nw = std::max(1, static_cast<int>(std::round(rect.width / road_sample)));
+  const Vec2 h = unit(rect.theta);
+  const Vec2 n = perp(h);
+  int on = 0;
+  for (int i = 0; i < nl; ++i) {
+    for (int j = 0; j < nw; ++j) {
+      const double l = (i + 0.5) * rect.length / nl;
+      const double w = (j + 0.5) * rect.width / nw - 0.5 * rect.width;
+      if (g.on_road(rect.p + l * h + w * n)) ++on;
+    }
+  }
+  const double road_area = rect.length * rect.width * on / (nl * nw);
+  if (road_area <= 0.0) return 1.0;
+  return std::min(1.0, covered / road_area);
+}
+
+double max_density(const VehicleParams& vp, const DensityParams& dp) {
+  // (18)
+  return vp.length * vp.width / ((vp.length + dp.sigma_safety) * (vp.width + dp.w_safety));
+}
+
+double adaptive_speed_branch(double v_star, double rho, double rho_max, const DensityParams& dp) {
+  if (rho <= 0.0) return v_star;
+  // (17)
+  const double v = std::min(v_star, dp.lambda_s * (1.0 / rho - 1.0 / rho_max));
+  return std::max(v, dp.min_desired_speed);
+}
+
+double adaptive_speed_ring(double v_star, double r, double rho, double rho_max, const DensityParams& dp) {
+  if (rho <= 0.0) return v_star;
+  // (19), expressed as a speed at the vehicle's radius
+  const double v = std::min(v_star, r * dp.lambda_r * (1.0 / rho - 1.0 / rho_max));
+  return std::max(v, dp.min_desired_speed);
+}
+
+double sector_speed(double v_star, double rho_sec, double rho_max, const DensityParams& dp) {
+  // (20) third term
+  return std::max(dp.min_desired_speed, v_star * (1.0 - rho_sec / rho_max));
+}
+
+bool Sector::contains(Vec2 p, double r_in, double r_out) const {
+  const double r2 = dot(p, p);
+  if (r2 < r_in * r_in || r2 > r_out * r_out) return false;
+  return wrap_2pi(std::atan2(p.y, p.x) - from) <= span;
+}
+
+Sector entry_sector(const Roundabout& g, int branch, const DensityParams& dp) {
+  const Branch& b = g.branch(branch);
+  Sector s;
+  s.from = b.angle - deg2rad(dp.sector_upstream_deg);
+  s.span = (b.entry_corner + deg2rad(dp.sector_downstream_deg)) - s.from;
+  const double ri = g.inner_radius();
+  const double ro = g.outer_radius();
+  s.area = 0.5 * s.span * (ro * ro - ri * ri);
+  return s;
+}
+
+}  // namespace lanefree

@@ -1,0 +1,44 @@
+// Longitudinal safety controller (Section V.B, Appendix D): an upper limit F_s on
+// the acceleration that keeps a safety distance to the nearest conflict point.
+#pragma once
+
+#include <span>
+
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+
+namespace lanefree {
+
+// What the safety controller knows of a vehicle (ego or obstacle).
+struct MotionObs {
+  int id = 0;
+  Vec2 p;                // reference point (rear axle)
+  Vec2 front;            // front of the body axis
+  double theta = 0.0;    // heading
+  double v = 0.0;
+  double theta_d = 0.0;  // desired orientation (rad): the direction of a skewed motion
+  bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
+  bool entering = false; // still entering (entry branch or ring entering phase)
+};
+
+enum class ConflictKind { None, CrossPoint, Leader };
+
+struct SafetyResult {
+  double F_s = 1e9;     // m/s^2, upper limit on the acceleration
+  double D_o = 1e9;     // m, distance from the ego's front to the conflict point
+  ConflictKind kind = ConflictKind::None;
+  int obstacle = -1;    // id of the vehicle that defines the conflict
+};
+
+// Cross-point of two skewed motions (35)-(36); false when parallel.
+bool skewed_cross_point(Vec2 pi, double theta_i, Vec2 pj, double theta_j, Vec2& out);
+// Crossings of a circle of radius r about the origin with a line (46)-(48); returns the number of roots.
+int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]);
+
+// The safety limit for `ego`; `obstacles` excludes the ego. `ring` selects the
+// circular (D0, D1) thresholds, `outer_radius` bounds where cross-points count,
+// `rotating_priority` decides who yields at a crossing (decisions.md D16).
+SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
+                          const VehicleParams& vp, bool ring, double outer_radius, bool rotating_priority);
+
+}  // namespace lanefree

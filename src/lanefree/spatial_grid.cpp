@@ -1,0 +1,55 @@
+#include "lanefree/spatial_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lanefree {
+
+SpatialGrid::SpatialGrid(double half_extent, double cell)
+    : half_(half_extent), cell_(cell), n_(std::max(1, static_cast<int>(std::ceil(2.0 * half_extent / cell)))) {
+  start_.assign(static_cast<size_t>(n_ * n_ + 1), 0);
+}
+
+int SpatialGrid::cell_of(double v) const {
+  const int c = static_cast<int>(std::floor((v + half_) / cell_));
+  return std::clamp(c, 0, n_ - 1);
+}
+
+void SpatialGrid::build(const std::vector<double>& x, const std::vector<double>& y) {
+  x_ = &x;
+  y_ = &y;
+  std::fill(start_.begin(), start_.end(), 0);
+  const size_t m = x.size();
+  std::vector<int> cell_index(m);
+  for (size_t i = 0; i < m; ++i) {
+    const int c = cell_of(y[i]) * n_ + cell_of(x[i]);
+    cell_index[i] = c;
+    ++start_[static_cast<size_t>(c) + 1];
+  }
+  for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+  items_.assign(m, 0);
+  std::vector<int> fill(start_.begin(), start_.end() - 1);
+  for (size_t i = 0; i < m; ++i) items_[static_cast<size_t>(fill[static_cast<size_t>(cell_index[i])]++)] = static_cast<int>(i);
+}
+
+void SpatialGrid::query(double px, double py, double radius, std::vector<int>& out) const {
+  out.clear();
+  if (!x_) return;
+  const int cx0 = cell_of(px - radius), cx1 = cell_of(px + radius);
+  const int cy0 = cell_of(py - radius), cy1 = cell_of(py + radius);
+  const double r2 = radius * radius;
+  for (int cy = cy0; cy <= cy1; ++cy) {
+    for (int cx = cx0; cx <= cx1; ++cx) {
+      const size_t c = static_cast<size_t>(cy * n_ + cx);
+      for (int k = start_[c]; k < start_[c + 1]; ++k) {
+        const int i = items_[static_cast<size_t>(k)];
+        const double dx = (*x_)[static_cast<size_t>(i)] - px;
+        const double dy = (*y_)[static_cast<size_t>(i)] - py;
+        if (dx * dx + dy * dy <= r2) out.push_back(i);
+      }
+    }
+  }
+  std::sort(out.begin(), out.end());
+}
+
+}  // namespace lanefree

@@ -1,0 +1,623 @@
+// The real `lanefree` executable: exit codes, one-line error messages that name
+// file, line and key, the run directory and its files, determinism, atomic
+// replacement, --strict, and interruption by SIGINT.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#if __has_include(<toml++/toml.hpp>)
+#include <toml++/toml.hpp>
+#else
+#include <toml++/toml.h>
+#endif
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------
+// helpers
+
+fs::path lanefree_bin() {
+  if (const char* env = std::getenv("LANEFREE_BIN"); env != nullptr && *env != '\0') return env;
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path("lanefree") : self.parent_path() / "lanefree";
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+  ASSERT_TRUE(out.good()) << "cannot write " << p;
+}
+
+bool contains(std::string_view s, std::string_view part) { return s.find(part) != std::string_view::npos; }
+
+int count_lines(std::string_view s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out = split(text, '\n');
+  if (!out.empty() && out.back().empty()) out.pop_back();
+  return out;
+}
+
+// a fresh directory per test, removed at the end
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "lanefree-cli-XXXXXX").string();
+    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  fs::path path_;
+};
+
+struct Result {
+  int rc = -1;  // exit code, or 128 + signal when killed by one
+  std::string out;
+  std::string err;
+};
+
+// starts lanefree with args in cwd, stdout/stderr to files in cwd; returns the pid
+pid_t spawn(const fs::path& cwd, const std::vector<std::string>& args, const std::string& tag) {
+  const std::string bin = lanefree_bin().string();
+  const std::string out_path = (cwd / (tag + ".stdout")).string();
+  const std::string err_path = (cwd / (tag + ".stderr")).string();
+  std::vector<std::string> argv_s{bin};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::chdir(cwd.c_str()) != 0) ::_exit(120);
+    const int o = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (o < 0 || e < 0) ::_exit(121);
+    ::dup2(o, STDOUT_FILENO);
+    ::dup2(e, STDERR_FILENO);
+    ::close(o);
+    ::close(e);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(122);
+  }
+  return pid;
+}
+
+int decode_status(int status) {
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+Result collect(const fs::path& cwd, const std::string& tag, int status) {
+  Result r;
+  r.rc = decode_status(status);
+  r.out = read_text(cwd / (tag + ".stdout"));
+  r.err = read_text(cwd / (tag + ".stderr"));
+  fs::remove(cwd / (tag + ".stdout"));
+  fs::remove(cwd / (tag + ".stderr"));
+  return r;
+}
+
+Result run(const fs::path& cwd, const std::vector<std::string>& args) {
+  const std::string tag = ".cli";
+  const pid_t pid = spawn(cwd, args, tag);
+  int status = 0;
+  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return {};
+  return collect(cwd, tag, status);
+}
+
+// names in dir that look like the leftovers of a staged or replaced run directory
+std::vector<std::string> leftovers(const fs::path& dir) {
+  std::vector<std::string> out;
+  if (!fs::exists(dir)) return out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (contains(name, ".partial") || contains(name, ".old-")) out.push_back(name);
+  }
+  return out;
+}
+
+std::string repo_path(const std::string& rel) { return std::string(LANEFREE_SOURCE_DIR) + "/" + rel; }
+
+// the [geometry] block of the shipped Etoile scenario (up to, not including, [vehicle])
+std::string etoile_geometry() {
+  const std::string text = read_text(repo_path("scenarios/etoile.toml"));
+  const auto b = text.find("\n[geometry]\n");
+  const auto e = text.find("\n[vehicle]\n");
+  if (b == std::string::npos || e == std::string::npos || e < b) return {};
+  return text.substr(b + 1, e - b);  // ends with the newline before [vehicle]
+}
+
+// line number (1-based) of the n-th (0-based) line that equals `line`, or -1
+int line_of(const std::string& text, std::string_view line, int nth = 0) {
+  const auto ls = lines_of(text);
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    if (ls[i] == line && nth-- == 0) return static_cast<int>(i) + 1;
+  }
+  return -1;
+}
+
+std::string replace_once(std::string s, std::string_view from, std::string_view to) {
+  const auto at = s.find(from);
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+
+// three lone vehicles, a minute apart: each finishes before the next one starts
+std::string small_scenario(const std::string& geometry) {
+  return "name = \"small\"\n" + geometry +
+         "[simulation]\n"
+         "duration = 200.0\n"
+         "seed = 7\n"
+         "\n"
+         "[[demand.vehicles]]\n"
+         "release_time = 0.0\n"
+         "origin = \"Champs-Elysees\"\n"
+         "destination = 6\n"
+         "\n"
+         "[[demand.vehicles]]\n"
+         "release_time = 60.0\n"
+         "origin = 3\n"
+         "destination = 9\n"
+         "\n"
+         "[[demand.vehicles]]\n"
+         "release_time = 120.0\n"
+         "origin = 7\n"
+         "destination = 2\n";
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    geometry_ = etoile_geometry();
+    ASSERT_FALSE(geometry_.empty()) << "no [geometry] block in scenarios/etoile.toml";
+    ASSERT_TRUE(fs::exists(lanefree_bin())) << "lanefree binary not found at " << lanefree_bin();
+  }
+
+  // a bad scenario: exit code 2, one line on stderr naming each part, no output left
+  void expect_rejected(const std::vector<std::string>& args, std::initializer_list<std::string> parts) {
+    const Result r = run(dir_.path(), args);
+    EXPECT_EQ(r.rc, 2) << "stderr: " << r.err;
+    EXPECT_EQ(count_lines(r.err), 1) << "expected one message, got:\n" << r.err;
+    EXPECT_TRUE(r.err.rfind("error: ", 0) == 0) << r.err;
+    for (const auto& p : parts) EXPECT_TRUE(contains(r.err, p)) << "missing '" << p << "' in: " << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "out")) << "an output directory was left behind";
+    EXPECT_FALSE(fs::exists(dir_ / "runs")) << "a default run directory was created";
+    EXPECT_TRUE(leftovers(dir_.path()).empty()) << "stray staging directory: " << leftovers(dir_.path())[0];
+  }
+
+  void expect_bad_file(const std::string& name, const std::string& text,
+                       std::initializer_list<std::string> parts) {
+    write_text(dir_ / name, text);
+    expect_rejected({"run", name, "--out", "out"}, parts);
+    // check reports the same error in the same way
+    expect_rejected({"check", name}, parts);
+  }
+
+  std::string geometry_;
+  TempDir dir_;
+};
+
+// ---------------------------------------------------------------------------
+// basic invocation
+
+TEST_F(Cli, VersionHelpAndUsage) {
+  Result r = run(dir_.path(), {"--version"});
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_TRUE(contains(r.out, "lanefree 0.")) << r.out;
+  EXPECT_TRUE(r.out.find_first_of("0123456789") != std::string::npos);
+
+  r = run(dir_.path(), {"--help"});
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_TRUE(contains(r.out, "run")) << r.out;
+  EXPECT_TRUE(contains(r.out, "check")) << r.out;
+
+  r = run(dir_.path(), {"run"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_FALSE(r.err.empty());
+
+  r = run(dir_.path(), {});
+  EXPECT_EQ(r.rc, 2) << "no subcommand";
+
+  r = run(dir_.path(), {"run", "x.toml", "--no-such-option"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_FALSE(fs::exists(dir_ / "runs"));
+}
+
+TEST_F(Cli, CheckDescribesEtoile) {
+  const Result r = run(dir_.path(), {"check", repo_path("scenarios/etoile.toml")});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "12 branches")) << r.out;
+  EXPECT_TRUE(contains(r.out, "144 ODs")) << r.out;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+}
+
+// ---------------------------------------------------------------------------
+// bad input: exit 2, one message with file, line and key, nothing written
+
+TEST_F(Cli, UnknownKey) {
+  const int line = count_lines(geometry_) + 2;
+  expect_bad_file("unknown.toml", geometry_ + "[vehicle]\nlenght = 4.2\n",
+                  {"unknown.toml:" + std::to_string(line) + ":", "vehicle.lenght", "unknown key"});
+}
+
+TEST_F(Cli, WrongType) {
+  const int line = count_lines(geometry_) + 2;
+  expect_bad_file("type.toml", geometry_ + "[vehicle]\nlength = \"long\"\n",
+                  {"type.toml:" + std::to_string(line) + ":", "vehicle.length", "expected a number"});
+}
+
+TEST_F(Cli, OutOfRange) {
+  const int line = count_lines(geometry_) + 2;
+  expect_bad_file("range.toml", geometry_ + "[vehicle]\ndelta_max_deg = 95\n",
+                  {"range.toml:" + std::to_string(line) + ":", "vehicle.delta_max_deg", "95"});
+}
+
+TEST_F(Cli, InnerRadiusNotBelowOuter) {
+  const std::string text = replace_once(geometry_, "inner_radius = 46.0", "inner_radius = 90.0");
+  ASSERT_NE(text, geometry_);
+  write_text(dir_ / "radii.toml", text);
+  expect_rejected({"run", "radii.toml", "--out", "out"}, {"radii.toml:", "geometry.inner_radius", "90"});
+  // the position is that of [geometry] or of one of the two radii
+  const Result r = run(dir_.path(), {"check", "radii.toml"});
+  bool at_line = false;
+  for (int l : {line_of(text, "[geometry]"), 2, 3})
+    at_line = at_line || contains(r.err, "radii.toml:" + std::to_string(l) + ":");
+  EXPECT_TRUE(at_line) << r.err;
+
+  // equal radii are rejected too
+  write_text(dir_ / "equal.toml", replace_once(geometry_, "inner_radius = 46.0", "inner_radius = 84.0"));
+  expect_rejected({"run", "equal.toml", "--out", "out"}, {"equal.toml:", "geometry.inner_radius"});
+}
+
+TEST_F(Cli, OverlappingBranchMouths) {
+  // Friedland (branch 1) moved next to the Champs-Elysees mouth
+  const std::string text = replace_once(geometry_, "angle_deg = 30.5", "angle_deg = 5.0");
+  ASSERT_NE(text, geometry_);
+  const int line = line_of(text, "[[geometry.branches]]", 1);
+  expect_bad_file("overlap.toml", text,
+                  {"overlap.toml:" + std::to_string(line) + ":", "geometry.branches[1]", "overlap"});
+}
+
+TEST_F(Cli, DesiredSpeedNotBelowMaximum) {
+  // the ring speed tracking needs v* < v_max (paper notes 12)
+  const int line = count_lines(geometry_) + 2;
+  expect_bad_file("vstar.toml", geometry_ + "[speed]\nv_star = 30.0\n",
+                  {"vstar.toml:" + std::to_string(line) + ":", "speed.v_star", "v_max"});
+  expect_bad_file("vstar-eq.toml", geometry_ + "[speed]\nv_star = 25.0\n",
+                  {"vstar-eq.toml:" + std::to_string(line) + ":", "speed.v_star"});
+  // the same constraint reached through the other key
+  expect_bad_file("vmax.toml", geometry_ + "[vehicle]\nv_max = 10.0\n",
+                  {"vmax.toml:", "speed.v_star", "v_max"});
+}
+
+TEST_F(Cli, TomlSyntaxError) {
+  const int line = count_lines(geometry_) + 2;
+  expect_bad_file("syntax.toml", geometry_ + "[speed]\nv_star = = 3\n",
+                  {"syntax.toml:" + std::to_string(line) + ":", "syntax"});
+}
+
+TEST_F(Cli, MissingFile) {
+  expect_rejected({"run", "missing.toml", "--out", "out"}, {"missing.toml"});
+  expect_rejected({"check", "missing.toml"}, {"missing.toml"});
+}
+
+TEST_F(Cli, BadSetOverride) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "vehicle.no_such_key=1"},
+                  {"--set", "vehicle.no_such_key"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "vehicle.length=abc"},
+                  {"--set", "vehicle.length"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "vehicle.length=-1"},
+                  {"--set", "vehicle.length", "-1"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "vehicle.length=\"x\""},
+                  {"--set", "vehicle.length"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "novalue"}, {"--set"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--set", "speed.v_star=25"},
+                  {"--set", "speed.v_star"});
+  expect_rejected({"check", "small.toml", "--set", "vehicle.no_such_key=1"}, {"--set", "vehicle.no_such_key"});
+}
+
+// ---------------------------------------------------------------------------
+// a valid run and its files
+
+TEST_F(Cli, SmallRunWritesEveryFile) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const fs::path run_dir = dir_ / "run";
+  for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json", "summary.json"})
+    EXPECT_TRUE(fs::is_regular_file(run_dir / f)) << f;
+  EXPECT_TRUE(leftovers(dir_.path()).empty());
+
+  // trajectories.csv
+  const auto traj = lines_of(read_text(run_dir / "trajectories.csv"));
+  ASSERT_GE(traj.size(), 2U);
+  EXPECT_EQ(traj[0].rfind("t,id,x,y,theta,v,F,delta", 0), 0U) << traj[0];
+  const std::size_t ncols = split(traj[0], ',').size();
+  std::vector<bool> seen(3, false);
+  for (std::size_t i = 1; i < traj.size(); ++i) {
+    const auto f = split(traj[i], ',');
+    ASSERT_EQ(f.size(), ncols) << traj[i];
+    const int id = std::stoi(f[1]);
+    ASSERT_TRUE(id >= 0 && id < 3) << traj[i];
+    seen[static_cast<std::size_t>(id)] = true;
+    for (int c : {2, 3}) {  // x and y to 1 micrometre or better
+      const std::string& v = f[static_cast<std::size_t>(c)];
+      const auto dot = v.find('.');
+      ASSERT_NE(dot, std::string::npos) << traj[i];
+      EXPECT_GE(v.size() - dot - 1, 6U) << "column " << c << " of: " << traj[i];
+    }
+  }
+  EXPECT_TRUE(seen[0] && seen[1] && seen[2]);
+
+  // trips.csv: one row per demand vehicle, each out at its destination
+  const auto trips = lines_of(read_text(run_dir / "trips.csv"));
+  ASSERT_EQ(trips.size(), 4U);
+  EXPECT_EQ(trips[0].rfind("id,origin,destination,release_time,exit_time,exit_branch", 0), 0U) << trips[0];
+  const int want[3][2] = {{0, 6}, {3, 9}, {7, 2}};
+  for (int i = 0; i < 3; ++i) {
+    const auto f = split(trips[static_cast<std::size_t>(i) + 1], ',');
+    ASSERT_GE(f.size(), 6U);
+    EXPECT_EQ(std::stoi(f[0]), i);
+    EXPECT_EQ(std::stoi(f[1]), want[i][0]);
+    EXPECT_EQ(std::stoi(f[2]), want[i][1]);
+    EXPECT_DOUBLE_EQ(std::stod(f[3]), 60.0 * i);
+    EXPECT_FALSE(f[4].empty()) << "trip " << i << " did not exit";
+    EXPECT_EQ(f[5], f[2]) << "trip " << i << " left by a wrong branch";
+  }
+
+  // geometry.json equals the scenario (read independently with toml++)
+  const std::string sc_text = read_text(dir_ / "small.toml");
+  const toml::table sc = toml::parse(std::string_view(sc_text), std::string_view("small.toml"));
+  const auto geo = nlohmann::json::parse(read_text(run_dir / "geometry.json"));
+  EXPECT_EQ(geo.at("inner_radius").get<double>(), sc["geometry"]["inner_radius"].value<double>().value());
+  EXPECT_EQ(geo.at("outer_radius").get<double>(), sc["geometry"]["outer_radius"].value<double>().value());
+  EXPECT_EQ(geo.at("dt").get<double>(), 0.1);  // the default
+  EXPECT_EQ(geo.at("vehicle").at("length").get<double>(), 4.2);
+  EXPECT_EQ(geo.at("vehicle").at("width").get<double>(), 1.7);
+  const toml::array* branches = sc["geometry"]["branches"].as_array();
+  ASSERT_NE(branches, nullptr);
+  ASSERT_EQ(geo.at("branches").size(), branches->size());
+  ASSERT_EQ(branches->size(), 12U);
+  for (std::size_t i = 0; i < branches->size(); ++i) {
+    const toml::table& b = *branches->get(i)->as_table();
+    const auto& g = geo.at("branches").at(i);
+    EXPECT_EQ(g.at("name").get<std::string>(), b["name"].value<std::string>().value());
+    EXPECT_EQ(g.at("angle_deg").get<double>(), b["angle_deg"].value<double>().value());
+    EXPECT_EQ(g.at("entry_width").get<double>(), b["entry_width"].value<double>().value());
+    EXPECT_EQ(g.at("exit_width").get<double>(), b["exit_width"].value<double>().value());
+    EXPECT_EQ(g.at("length").get<double>(), b["length"].value<double>().value());
+  }
+
+  // corridors.json: every OD, with its inner boundary
+  const auto cor = nlohmann::json::parse(read_text(run_dir / "corridors.json"));
+  ASSERT_TRUE(cor.at("corridors").is_array());
+  EXPECT_EQ(cor.at("corridors").size(), 144U);
+  for (const auto& c : cor.at("corridors")) {
+    EXPECT_TRUE(c.contains("origin") && c.contains("destination") && c.contains("kind") &&
+                c.contains("total_angle_deg") && c.contains("inner"));
+    EXPECT_GE(c.at("inner").size(), 2U);
+  }
+
+  // summary.json
+  const auto sum = nlohmann::json::parse(read_text(run_dir / "summary.json"));
+  EXPECT_TRUE(sum.at("audit").at("passed").get<bool>()) << sum.at("audit").dump(1);
+  EXPECT_EQ(sum.at("seed").get<std::uint64_t>(), 7U);
+  EXPECT_EQ(sum.at("trips").get<int>(), 3);
+  EXPECT_EQ(sum.at("exited").get<int>(), 3);
+  EXPECT_EQ(sum.at("scenario").get<std::string>(), "small");
+  ASSERT_TRUE(sum.at("parameters").is_object());
+  EXPECT_EQ(sum.at("parameters").at("simulation").at("seed").get<std::uint64_t>(), 7U);
+  EXPECT_EQ(sum.at("parameters").at("simulation").at("duration").get<double>(), 200.0);
+  EXPECT_EQ(sum.at("parameters").at("vehicle").at("v_max").get<double>(), 25.0);
+  EXPECT_TRUE(sum.contains("timing"));
+}
+
+TEST_F(Cli, NoTrajectoriesFlag) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet", "--no-trajectories"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "trajectories.csv"));
+  EXPECT_TRUE(fs::exists(dir_ / "run" / "trips.csv"));
+  EXPECT_TRUE(fs::exists(dir_ / "run" / "summary.json"));
+}
+
+TEST_F(Cli, DefaultRunDirectoryIsRunsSlashName) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  const Result r = run(dir_.path(), {"run", "small.toml", "--quiet", "--no-trajectories"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir_ / "runs" / "small" / "summary.json"));
+  EXPECT_TRUE(leftovers(dir_ / "runs").empty());
+}
+
+// ---------------------------------------------------------------------------
+// determinism
+
+std::string summary_without_timing(const fs::path& p) {
+  auto j = nlohmann::json::parse(read_text(p));
+  j.erase("timing");
+  return j.dump(2);
+}
+
+TEST_F(Cli, SameScenarioAndSeedGiveIdenticalFiles) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "a", "--quiet"}).rc, 0);
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "b", "--quiet"}).rc, 0);
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "c", "--quiet", "--seed", "7"}).rc, 0);
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "d", "--quiet", "--seed", "8"}).rc, 0);
+  for (const char* other : {"b", "c"}) {
+    SCOPED_TRACE(other);
+    for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json"})
+      EXPECT_TRUE(read_text(dir_ / "a" / f) == read_text(dir_ / other / f)) << f << " differs";
+    EXPECT_EQ(summary_without_timing(dir_ / "a" / "summary.json"),
+              summary_without_timing(dir_ / other / "summary.json"));
+  }
+
+  // a different seed draws other alphas
+  auto alphas = [&](const char* run_dir) {
+    const auto ls = lines_of(read_text(dir_ / run_dir / "trips.csv"));
+    const auto head = split(ls.at(0), ',');
+    const auto col = static_cast<std::size_t>(std::find(head.begin(), head.end(), "alpha") - head.begin());
+    std::vector<std::string> out;
+    for (std::size_t i = 1; i < ls.size(); ++i) out.push_back(split(ls[i], ',').at(col));
+    return out;
+  };
+  const auto a = alphas("a");
+  const auto d = alphas("d");
+  ASSERT_EQ(a.size(), 3U);
+  ASSERT_EQ(d.size(), 3U);
+  EXPECT_NE(a, d);
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_NE(a[i], d[i]) << "trip " << i;
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "d" / "summary.json")).at("seed").get<int>(), 8);
+}
+
+// ---------------------------------------------------------------------------
+// the run directory as a whole
+
+TEST_F(Cli, RerunReplacesRunDirectoryCompletely) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"}).rc, 0);
+  write_text(dir_ / "run" / "stray.txt", "left from before\n");
+  fs::create_directories(dir_ / "run" / "sub");
+  write_text(dir_ / "run" / "trips.csv", "garbage\n");
+  ASSERT_TRUE(fs::exists(dir_ / "run" / "trajectories.csv"));
+
+  // the second run writes no trajectories: the old file must not survive either
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet", "--no-trajectories"}).rc, 0);
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "stray.txt"));
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "sub"));
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "trajectories.csv"));
+  EXPECT_EQ(read_text(dir_ / "run" / "trips.csv").rfind("id,origin,", 0), 0U);
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir_ / "run")) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"corridors.json", "geometry.json", "summary.json", "trips.csv"}));
+  EXPECT_TRUE(leftovers(dir_.path()).empty());
+}
+
+TEST_F(Cli, BadInputKeepsPreviousRun) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"}).rc, 0);
+  const std::string before = read_text(dir_ / "run" / "trips.csv");
+  const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--set", "vehicle.width=-1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(read_text(dir_ / "run" / "trips.csv"), before);
+  EXPECT_TRUE(leftovers(dir_.path()).empty());
+}
+
+TEST_F(Cli, StrictReturns3OnlyWhenTheAuditFails) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  // 5 s: no trip can finish, so the audit fails
+  Result r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--strict", "--set", "simulation.duration=5"});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_TRUE(contains(r.out, "FAILED")) << r.out;
+  // the run directory is still written, and says why
+  const auto sum = nlohmann::json::parse(read_text(dir_ / "short" / "summary.json"));
+  EXPECT_FALSE(sum.at("audit").at("passed").get<bool>());
+  EXPECT_EQ(sum.at("audit").at("unfinished_trips").get<int>(), 3);
+
+  r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--quiet", "--set", "simulation.duration=5"});
+  EXPECT_EQ(r.rc, 0) << "without --strict a failed audit is not an error";
+
+  r = run(dir_.path(), {"run", "small.toml", "--out", "full", "--strict", "--quiet"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(leftovers(dir_.path()).empty());
+}
+
+// ---------------------------------------------------------------------------
+// interruption
+
+TEST_F(Cli, SigintAbandonsTheRun) {
+  // one vehicle now and one after ~11.5 days of simulated time: the run lasts
+  // minutes (even in Release), so the signal always finds it in the step loop.
+  // (scenarios/etoile-each-od.toml finishes in about 0.1 s in Release.)
+  write_text(dir_ / "long.toml", "name = \"long\"\n" + geometry_ +
+                                     "[simulation]\nduration = 2.0e9\n\n"
+                                     "[[demand.vehicles]]\nrelease_time = 0.0\norigin = 0\ndestination = 6\n\n"
+                                     "[[demand.vehicles]]\nrelease_time = 1.0e9\norigin = 3\ndestination = 9\n");
+  const fs::path runs = dir_ / "runs";
+  const pid_t pid = spawn(dir_.path(), {"run", "long.toml", "--out", "runs/long", "--quiet"}, ".long");
+  ASSERT_GT(pid, 0);
+  // the staging directory appears once the signal handlers are installed
+  const std::string partial = ".long.partial-" + std::to_string(pid);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(runs / partial) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_TRUE(fs::exists(runs / partial)) << "no staging directory " << partial;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+
+  int status = 0;
+  bool done = false;
+  const auto t1 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t1 < std::chrono::seconds(30)) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      done = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!done) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+    FAIL() << "lanefree did not stop within 30 s of SIGINT";
+  }
+  const Result r = collect(dir_.path(), ".long", status);
+  EXPECT_EQ(r.rc, 130) << r.err;
+  EXPECT_TRUE(contains(r.err, "interrupted")) << r.err;
+  EXPECT_FALSE(fs::exists(runs / "long"));
+  EXPECT_TRUE(leftovers(runs).empty()) << leftovers(runs)[0];
+}
+
+}  // namespace

@@ -1,0 +1,467 @@
+// OD corridors on the Etoile (Section IV.A) and the boundary primitives handed to
+// the lateral boundary controllers (Section V.A, note 7).
+#include "lanefree/corridor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "lanefree/geometry.hpp"
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+#include "lanefree/scenario_io.hpp"
+
+namespace lanefree {
+namespace {
+
+constexpr double kRin = 46.0;
+constexpr double kRout = 84.0;
+
+const ScenarioDef& etoile_scenario() {
+  static const ScenarioDef s = load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml");
+  return s;
+}
+const Roundabout& etoile() {
+  static const Roundabout g(etoile_scenario().geometry);
+  return g;
+}
+Corridor corridor(int o, int d) { return make_corridor(etoile(), o, d, etoile_scenario().params.corridor); }
+
+Vec2 polar_pt(double r, double phi_deg) { return r * unit(deg2rad(phi_deg)); }
+
+// unwrapped counter-clockwise angle of p from the origin axis of c (0 .. 2pi)
+double progress_of(const Corridor& c, Vec2 p) {
+  return wrap_2pi(std::atan2(p.y, p.x) - etoile().branch(c.origin).angle);
+}
+
+// ---------------------------------------------------------------------------
+// OD kinds: the paper's Etoile rule (destination up to 3 branches away is visible,
+// the next one uses an arc)
+
+TEST(CorridorKinds, EtoileRuleForAll144Ods) {
+  const Roundabout& g = etoile();
+  ASSERT_EQ(g.branch_count(), 12);
+  for (int o = 0; o < 12; ++o) {
+    for (int k = 0; k < 12; ++k) {
+      const int d = (o + k) % 12;
+      const Corridor c = corridor(o, d);
+      SCOPED_TRACE(g.branch(o).name + " -> " + g.branch(d).name);
+      EXPECT_EQ(c.origin, o);
+      EXPECT_EQ(c.destination, d);
+      OdKind want = OdKind::Invisible;
+      if (k == 1) want = OdKind::NextBranch;
+      if (k == 2 || k == 3) want = OdKind::Visible;
+      EXPECT_EQ(c.kind, want) << to_string(c.kind);
+      // total: counter-clockwise angle between the axes, (0, 2pi]
+      if (k == 0) {
+        EXPECT_DOUBLE_EQ(c.total, kTwoPi);
+      } else {
+        EXPECT_NEAR(c.total, wrap_2pi(g.branch(d).angle - g.branch(o).angle), 1e-12);
+        EXPECT_GT(c.total, 0.0);
+        EXPECT_LT(c.total, kTwoPi);
+      }
+      // the exit aim point lies a little before the destination axis
+      EXPECT_NEAR(c.total - c.exit_total, g.branch(d).angle - g.branch(d).exit_point, 1e-12);
+      EXPECT_GT(c.exit_total, 0.0);
+      EXPECT_LT(c.exit_total, c.total);
+      // left-most points: the medians on the outer circle
+      EXPECT_NEAR(c.p_origin.x, kRout * g.branch(o).a.x, 1e-12);
+      EXPECT_NEAR(c.p_origin.y, kRout * g.branch(o).a.y, 1e-12);
+      EXPECT_NEAR(c.p_dest.x, kRout * g.branch(d).a.x, 1e-12);
+      EXPECT_NEAR(c.p_dest.y, kRout * g.branch(d).a.y, 1e-12);
+      // the visible ones are exactly those whose chord clears the island:
+      // half-angle <= acos(46/84) = 56.8 deg (3 branches away spans at most 92.9 deg,
+      // 4 away at least 116.1 deg on the Etoile)
+      if (c.kind == OdKind::Visible) EXPECT_GE(kRout * std::cos(0.5 * c.total), kRin);
+      if (c.kind == OdKind::Invisible && k != 0) EXPECT_LT(kRout * std::cos(0.5 * c.total), kRin);
+    }
+  }
+  // hand values
+  EXPECT_NEAR(corridor(0, 3).total, 0.5 * kPi, 1e-12);
+  EXPECT_NEAR(corridor(0, 6).total, kPi, 1e-12);
+  EXPECT_NEAR(corridor(11, 0).total, deg2rad(31.2), 1e-12);  // Marceau -> Champs-Elysees wraps
+  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-12);         // 84 - 0.5 * (84 - 46)
+  EXPECT_NEAR(corridor(0, 3).chord_nrm.x, std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(corridor(0, 3).chord_nrm.y, std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(corridor(0, 6).phi_b, deg2rad(30.0), 1e-12);
+}
+
+// ---------------------------------------------------------------------------
+// contains()
+
+TEST(CorridorContains, VisibleChord) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 3);  // chord (84, 0) - (0, 84), 59.397 m from the centre
+  ASSERT_EQ(c.kind, OdKind::Visible);
+  for (double t = 0.05; t < 0.96; t += 0.05) {
+    const Vec2 on = c.p_origin + t * (c.p_dest - c.p_origin);
+    const Vec2 out = on + 0.01 * c.chord_nrm;  // toward the outer circle
+    const Vec2 in = on - 0.01 * c.chord_nrm;   // toward the island
+    EXPECT_TRUE(c.contains(g, out, progress_of(c, out))) << t;
+    EXPECT_FALSE(c.contains(g, in, progress_of(c, in))) << t;
+  }
+  // at 45 deg the chord is at 84 cos 45 = 59.397 m
+  EXPECT_TRUE(c.contains(g, polar_pt(59.41, 45.0), deg2rad(45.0)));
+  EXPECT_FALSE(c.contains(g, polar_pt(59.38, 45.0), deg2rad(45.0)));
+  EXPECT_TRUE(c.contains(g, polar_pt(83.9, 45.0), deg2rad(45.0)));
+  EXPECT_FALSE(c.contains(g, polar_pt(50.0, 45.0), deg2rad(45.0)));
+  // the origin branch: its entry half (y in [0, 13.92]) is in, its exit half is out
+  EXPECT_TRUE(c.contains(g, {100.0, 5.0}, std::atan2(5.0, 100.0)));
+  EXPECT_TRUE(c.contains(g, {140.0, 13.0}, std::atan2(13.0, 140.0)));
+  EXPECT_FALSE(c.contains(g, {100.0, -5.0}, 0.0));
+  EXPECT_FALSE(c.contains(g, {100.0, -5.0}, wrap_2pi(std::atan2(-5.0, 100.0))));
+  EXPECT_FALSE(c.contains(g, {100.0, 14.5}, std::atan2(14.5, 100.0)));  // beyond the entry edge
+  // the destination (Wagram, 90 deg): exit half x in [0, 11.72] is in, with
+  // progress near the total; its entry half (x < 0) is out
+  const double pr = std::atan2(100.0, 5.0);
+  EXPECT_NEAR(pr, c.total, 0.06);
+  EXPECT_TRUE(c.contains(g, {5.0, 100.0}, pr));
+  EXPECT_FALSE(c.contains(g, {-5.0, 100.0}, std::atan2(100.0, -5.0)));
+  EXPECT_FALSE(c.contains(g, {12.0, 100.0}, std::atan2(100.0, 12.0)));
+  // progress outside [0, total] is out even at a point that is otherwise in
+  EXPECT_TRUE(c.contains(g, polar_pt(80.0, 45.0), deg2rad(45.0)));
+  EXPECT_FALSE(c.contains(g, polar_pt(80.0, 45.0), -0.01));
+  EXPECT_FALSE(c.contains(g, polar_pt(80.0, 45.0), c.total + 0.01));
+  // the island and outside the outer circle in a gap are never in
+  EXPECT_FALSE(c.contains(g, polar_pt(40.0, 45.0), deg2rad(45.0)));
+  EXPECT_FALSE(c.contains(g, polar_pt(84.5, 45.0), deg2rad(45.0)));
+}
+
+TEST(CorridorContains, NextBranchArc) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 1);  // Champs-Elysees -> Friedland (30.5 deg), arc at 65 m
+  ASSERT_EQ(c.kind, OdKind::NextBranch);
+  for (double phi = 1.0; phi < 30.0; phi += 2.0) {
+    EXPECT_FALSE(c.contains(g, polar_pt(64.9, phi), deg2rad(phi))) << phi;
+    EXPECT_TRUE(c.contains(g, polar_pt(65.1, phi), deg2rad(phi))) << phi;
+    EXPECT_TRUE(c.contains(g, polar_pt(83.9, phi), deg2rad(phi))) << phi;
+    EXPECT_FALSE(c.contains(g, polar_pt(50.0, phi), deg2rad(phi))) << phi;
+  }
+  // Friedland exit half (clockwise of its axis) in, entry half out
+  const Branch& f = g.branch(1);
+  const Vec2 fx = 100.0 * f.a - 3.0 * f.n;
+  const Vec2 fe = 100.0 * f.a + 3.0 * f.n;
+  EXPECT_TRUE(c.contains(g, fx, progress_of(c, fx)));
+  EXPECT_FALSE(c.contains(g, fe, progress_of(c, fe)));
+  EXPECT_FALSE(c.contains(g, polar_pt(70.0, 20.0), c.total + 0.01));
+}
+
+TEST(CorridorContains, InvisibleApproachLine) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 6);  // Champs-Elysees -> Grande-Armee (180 deg)
+  ASSERT_EQ(c.kind, OdKind::Invisible);
+  // the whole ring width in the middle of the trip
+  for (double phi = 10.0; phi <= 150.0; phi += 10.0) {
+    for (double r : {46.0 + 1e-9, 46.01, 55.0, 65.0, 75.0, 83.99, 84.0 - 1e-9}) {
+      EXPECT_TRUE(c.contains(g, polar_pt(r, phi), deg2rad(phi))) << phi << " " << r;
+    }
+    EXPECT_FALSE(c.contains(g, polar_pt(45.99, phi), deg2rad(phi))) << phi;
+  }
+  // near the exit: the approach line from 46 unit(150 deg) = (-39.837, 23) to
+  // (-84, 0). Its radius along the ray at phi is cross(A, B - A) / cross(u, B - A)
+  // with cross(A, B - A) = 1932: 48.900 m at 155 deg, 52.618 at 160, 57.421 at 165,
+  // 63.722 at 170, 72.193 at 175 (84 at 180)
+  const double line_r[] = {48.900129, 52.617950, 57.420575, 63.721633, 72.193202};
+  for (int i = 0; i < 5; ++i) {
+    const double phi = 155.0 + 5.0 * i;
+    SCOPED_TRACE(phi);
+    EXPECT_TRUE(c.contains(g, polar_pt(line_r[i] + 0.01, phi), deg2rad(phi)));
+    EXPECT_FALSE(c.contains(g, polar_pt(line_r[i] - 0.01, phi), deg2rad(phi)));
+    EXPECT_TRUE(c.contains(g, polar_pt(83.0, phi), deg2rad(phi)));
+    EXPECT_FALSE(c.contains(g, polar_pt(47.0, phi), deg2rad(phi)));
+  }
+  // the Grande-Armee exit half is y in [0, 11.72] beyond x = -84
+  EXPECT_TRUE(c.contains(g, {-100.0, 5.0}, progress_of(c, {-100.0, 5.0})));
+  EXPECT_FALSE(c.contains(g, {-100.0, -5.0}, progress_of(c, {-100.0, -5.0})));
+  // progress outside [0, total]
+  EXPECT_FALSE(c.contains(g, polar_pt(70.0, 90.0), -0.01));
+  EXPECT_FALSE(c.contains(g, polar_pt(70.0, 90.0), kPi + 0.01));
+}
+
+TEST(CorridorContains, UTurnUsesUnwrappedProgress) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(3, 3);  // Wagram U-turn
+  ASSERT_EQ(c.kind, OdKind::Invisible);
+  ASSERT_DOUBLE_EQ(c.total, kTwoPi);
+  // the same place (80 m at 100 deg, just past the origin axis) early and late in the trip
+  const Vec2 p = polar_pt(80.0, 100.0);
+  EXPECT_TRUE(c.contains(g, p, deg2rad(10.0)));
+  // late in the trip, 10 deg before the exit axis: the approach line from
+  // 46 unit(60 deg) to (0, 84) is 63.72 m out at 80 deg, so 60 m is out and 80 m in
+  EXPECT_FALSE(c.contains(g, polar_pt(60.0, 80.0), kTwoPi - deg2rad(10.0)));
+  EXPECT_TRUE(c.contains(g, polar_pt(80.0, 80.0), kTwoPi - deg2rad(10.0)));
+  // same points early in the trip: whole width
+  EXPECT_TRUE(c.contains(g, polar_pt(60.0, 80.0), kTwoPi - deg2rad(40.0) - 0.1));
+  // the origin's entry half is in only early, the destination's exit half only late
+  const Branch& b = g.branch(3);
+  const Vec2 entry = 100.0 * b.a + 3.0 * b.n;
+  const Vec2 exit = 100.0 * b.a - 3.0 * b.n;
+  EXPECT_TRUE(c.contains(g, entry, 0.03));
+  EXPECT_FALSE(c.contains(g, entry, kTwoPi + 0.03));
+  EXPECT_TRUE(c.contains(g, exit, kTwoPi - 0.03));
+  EXPECT_FALSE(c.contains(g, exit, -0.03));
+}
+
+// ---------------------------------------------------------------------------
+// inner_polyline
+
+bool contains_near(const Corridor& c, Vec2 p, double progress, double tol) {
+  if (c.contains(etoile(), p, progress)) return true;
+  for (int k = 0; k < 32; ++k) {
+    if (c.contains(etoile(), p + tol * unit(k * kPi / 16.0), progress)) return true;
+  }
+  return false;
+}
+
+TEST(CorridorPolyline, EndpointsAndPointsInside) {
+  const Roundabout& g = etoile();
+  for (int o = 0; o < 12; ++o) {
+    for (int d = 0; d < 12; ++d) {
+      const Corridor c = corridor(o, d);
+      SCOPED_TRACE(g.branch(o).name + " -> " + g.branch(d).name + " (" + to_string(c.kind) + ")");
+      const std::vector<Vec2> pl = c.inner_polyline(g);
+      ASSERT_GE(pl.size(), 2u);
+      EXPECT_NEAR(pl.front().x, kRout * g.branch(o).a.x, 1e-12);
+      EXPECT_NEAR(pl.front().y, kRout * g.branch(o).a.y, 1e-12);
+      EXPECT_NEAR(pl.back().x, kRout * g.branch(d).a.x, 1e-12);
+      EXPECT_NEAR(pl.back().y, kRout * g.branch(d).a.y, 1e-12);
+      if (c.kind == OdKind::Visible) EXPECT_EQ(pl.size(), 2u);
+      for (size_t i = 0; i < pl.size(); ++i) {
+        double pr = progress_of(c, pl[i]);
+        if (pr > kTwoPi - 1e-6) pr = 0.0;
+        if (i == 0) pr = 0.0;
+        if (i + 1 == pl.size()) pr = c.total;
+        EXPECT_TRUE(contains_near(c, pl[i], pr, 1e-9)) << i << " (" << pl[i].x << ", " << pl[i].y << ")";
+        // every point lies in the ring (the chord, the arc, or the island circle)
+        EXPECT_GE(norm(pl[i]), kRin - 1e-9);
+        EXPECT_LE(norm(pl[i]), kRout + 1e-9);
+      }
+      // interior arc points: next-branch on the 65 m arc, invisible on the island
+      if (c.kind == OdKind::NextBranch) EXPECT_NEAR(norm(pl[1]), 65.0, 1e-9);
+      if (c.kind == OdKind::Invisible) {
+        EXPECT_NEAR(norm(pl[1]), kRin, 1e-9);
+        EXPECT_NEAR(norm(pl[pl.size() - 2]), kRin, 1e-9);
+        // the arc ends phi_b = 30 deg before the destination axis
+        const Vec2 last_arc = pl[pl.size() - 2];
+        EXPECT_NEAR(wrap_pi(std::atan2(last_arc.y, last_arc.x) - (g.branch(d).angle - deg2rad(30.0))), 0.0,
+                    1e-9);
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// boundary_set()
+
+BodyOffsets etoile_offsets() {
+  const Params& p = etoile_scenario().params;
+  return body_offsets(etoile(), p.vehicle, p.boundary);
+}
+
+TEST(CorridorBoundarySet, OffsetsByHand) {
+  const BodyOffsets o = etoile_offsets();
+  EXPECT_DOUBLE_EQ(o.width, 1.7);
+  EXPECT_DOUBLE_EQ(o.length, 4.2);
+  EXPECT_DOUBLE_EQ(o.margin, 0.1);
+  EXPECT_NEAR(o.line, 0.95, 1e-12);   // w/2 + margin
+  EXPECT_NEAR(o.outer, 0.95, 1e-12);
+  // side = 46 + 0.85 + 0.1 + 4.2^2 / (8 * 46) = 46.9979348; rho = hypot(side, 4.2)
+  EXPECT_NEAR(o.inner_radius, outside_circle_front_radius(kRin, o), 1e-12);
+  EXPECT_NEAR(o.inner_radius, 47.185229, 1e-6);
+  EXPECT_GE(std::sqrt(o.inner_radius * o.inner_radius - o.length * o.length), kRin + 0.5 * o.width + o.margin);
+}
+
+TEST(CorridorBoundarySet, IslandOffsetKeepsTheBodyClear) {
+  // a body whose front axis point sits on the island constraint's circle and
+  // whose heading points into or along the ring (s in [0, pi/2], rear state) keeps
+  // at least the margin from the island
+  const Roundabout& g = etoile();
+  const BodyOffsets o = etoile_offsets();
+  for (double s_deg = 0.0; s_deg <= 90.0; s_deg += 2.5) {
+    for (double phi_deg = 0.0; phi_deg < 360.0; phi_deg += 45.0) {
+      // rear at radius r_rear with deviation s; solve |rear + L h| = rho for r_rear
+      const double s = deg2rad(s_deg);
+      // |rear + L h|^2 = r^2 + L^2 - 2 r L sin(s) = rho^2
+      const double L = o.length;
+      const double r = L * std::sin(s) + std::sqrt(L * L * std::sin(s) * std::sin(s) - L * L + o.inner_radius * o.inner_radius);
+      const double phi = deg2rad(phi_deg);
+      const double theta = phi + 0.5 * kPi + s;
+      const Body b{r * unit(phi), theta, o.length, o.width};
+      ASSERT_NEAR(norm(b.p + L * unit(theta)), o.inner_radius, 1e-9);
+      Vec2 c[4];
+      body_corners(b, c);
+      EXPECT_GE(point_polygon_distance({0.0, 0.0}, c, 4), kRin + o.margin - 1e-9) << s_deg;
+      EXPECT_TRUE(g.body_on_road(b));
+    }
+  }
+}
+
+TEST(CorridorBoundarySet, InvisibleMidRing) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 6);
+  const BodyOffsets o = etoile_offsets();
+  const BoundarySet set = boundary_set(g, c, Zone::Ring, 0.5 * kPi, o);
+  ASSERT_EQ(set.group_count, 2);
+  EXPECT_EQ(set.corner_count, 0);
+  // right side: only the offset outer circle
+  const ConstraintGroup& right = set.groups[0];
+  EXPECT_EQ(right.count, 1);
+  EXPECT_TRUE(right.hard);
+  EXPECT_FALSE(right.gated);
+  EXPECT_EQ(right.member[0].kind, Constraint::Kind::InsideCircle);
+  EXPECT_NEAR(right.member[0].radius, kRout - 0.85 - 0.1, 1e-12);
+  for (const Vec2 q : {Vec2{60.0, 30.0}, Vec2{0.0, 83.0}, Vec2{-10.0, 70.0}}) {
+    EXPECT_NEAR(right.member[0].clearance(q), kRout - 0.85 - 0.1 - norm(q), 1e-12);
+    const Vec2 gr = right.member[0].gradient(q);
+    EXPECT_NEAR(gr.x, -q.x / norm(q), 1e-12);
+    EXPECT_NEAR(gr.y, -q.y / norm(q), 1e-12);
+  }
+  // left side: the island, radius from the body offsets
+  const ConstraintGroup& left = set.groups[1];
+  EXPECT_EQ(left.count, 1);
+  EXPECT_TRUE(left.hard);
+  EXPECT_EQ(left.member[0].kind, Constraint::Kind::OutsideCircle);
+  EXPECT_NEAR(left.member[0].radius, outside_circle_front_radius(kRin, o), 1e-12);
+  EXPECT_NEAR(left.member[0].clearance(Vec2{0.0, 50.0}), 50.0 - 47.185229, 1e-6);
+  const double rho = left.member[0].radius;
+  EXPECT_GE(std::sqrt(rho * rho - 4.2 * 4.2), kRin + 0.85 + 0.1);
+}
+
+TEST(CorridorBoundarySet, InvisibleNearExitMouth) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 6);
+  const BodyOffsets o = etoile_offsets();
+  const BoundarySet set = boundary_set(g, c, Zone::Ring, kPi - deg2rad(10.0), o);
+  ASSERT_EQ(set.group_count, 3);
+  // right: the exit mouth, the Grande-Armee exit edge y = 11.72 (offset to 10.77)
+  // united with the offset outer circle, gated by the edge and the median
+  const ConstraintGroup& mouth = set.groups[0];
+  EXPECT_TRUE(mouth.gated);
+  EXPECT_TRUE(mouth.hard);
+  ASSERT_EQ(mouth.count, 2);
+  EXPECT_EQ(mouth.member[0].kind, Constraint::Kind::HalfPlane);
+  for (const Vec2 q : {Vec2{-90.0, 5.0}, Vec2{-70.0, 12.0}, Vec2{-100.0, 11.0}}) {
+    EXPECT_NEAR(mouth.member[0].clearance(q), 11.72 - 0.95 - q.y, 1e-9);
+  }
+  EXPECT_EQ(mouth.member[1].kind, Constraint::Kind::InsideCircle);
+  EXPECT_NEAR(mouth.member[1].radius, 83.05, 1e-12);
+  // gate: the exit edge and the exit median y = 0.95
+  EXPECT_NEAR(mouth.gate[0].clearance({-90.0, 5.0}), 11.72 - 0.95 - 5.0, 1e-9);
+  EXPECT_NEAR(mouth.gate[1].clearance({-90.0, 5.0}), 5.0 - 0.95, 1e-9);
+  // left: the exit median and the approach line (reference point, margin offset)
+  EXPECT_FALSE(set.groups[1].hard);
+  EXPECT_NEAR(set.groups[1].member[0].clearance({-90.0, 5.0}), 5.0 - 0.95, 1e-9);
+  const Constraint& appr = set.groups[2].member[0];
+  EXPECT_EQ(appr.kind, Constraint::Kind::HalfPlane);
+  EXPECT_FALSE(set.groups[2].hard);
+  // approach line through (-39.837, 23) and (-84, 0), offset 0.1 m toward the outer circle
+  const Vec2 on_line = polar_pt(63.721633, 170.0);
+  EXPECT_NEAR(appr.clearance(on_line), -0.1, 1e-5);
+  EXPECT_GT(appr.clearance(polar_pt(80.0, 170.0)), 0.0);
+  EXPECT_LT(appr.clearance(polar_pt(50.0, 170.0)), 0.0);
+  // the exit corner of Grande-Armee: (-sqrt(84^2 - 11.72^2), 11.72) = (-83.1784, 11.72)
+  ASSERT_EQ(set.corner_count, 1);
+  EXPECT_NEAR(set.corners[0].q.x, -83.178372, 1e-6);
+  EXPECT_NEAR(set.corners[0].q.y, 11.72, 1e-9);
+  EXPECT_TRUE(set.corners[0].right_side);
+  // at 170 deg (past phi_b + 5 deg overlap) the island is no longer a constraint;
+  // at 140 deg it is, and the approach line (from 150 - 5 deg) is not yet
+  auto count_kind = [](const BoundarySet& b, Constraint::Kind k) {
+    int n = 0;
+    for (int i = 0; i < b.group_count; ++i) n += b.groups[static_cast<size_t>(i)].member[0].kind == k;
+    return n;
+  };
+  EXPECT_EQ(count_kind(set, Constraint::Kind::OutsideCircle), 0);
+  const BoundarySet early = boundary_set(g, c, Zone::Ring, kPi - deg2rad(40.0), o);
+  EXPECT_EQ(count_kind(early, Constraint::Kind::OutsideCircle), 1);
+  EXPECT_EQ(count_kind(early, Constraint::Kind::HalfPlane), 0);
+  EXPECT_EQ(early.corner_count, 0);
+}
+
+TEST(CorridorBoundarySet, EntryBranchZone) {
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(0, 6);
+  const BodyOffsets o = etoile_offsets();
+  const BoundarySet set = boundary_set(g, c, Zone::EntryBranch, 0.02, o);
+  ASSERT_EQ(set.group_count, 2);
+  // right: the entry edge y = 13.92 (offset to 12.97) or the outer circle
+  const ConstraintGroup& right = set.groups[0];
+  EXPECT_TRUE(right.hard);
+  EXPECT_FALSE(right.gated);
+  ASSERT_EQ(right.count, 2);
+  EXPECT_NEAR(right.member[0].clearance({100.0, 5.0}), 13.92 - 0.95 - 5.0, 1e-9);
+  EXPECT_NEAR(right.member[1].radius, 83.05, 1e-12);
+  // left: the entry median y = 0 offset to y = 0.95
+  const ConstraintGroup& left = set.groups[1];
+  EXPECT_FALSE(left.hard);
+  EXPECT_EQ(left.count, 1);
+  EXPECT_EQ(left.member[0].kind, Constraint::Kind::HalfPlane);
+  EXPECT_NEAR(left.member[0].clearance({100.0, 5.0}), 5.0 - 0.95, 1e-9);
+  EXPECT_NEAR(left.member[0].nrm.x, 0.0, 1e-12);
+  EXPECT_NEAR(left.member[0].nrm.y, 1.0, 1e-12);
+  // the entry corner (sqrt(84^2 - 13.92^2), 13.92) = (82.8386, 13.92)
+  ASSERT_EQ(set.corner_count, 1);
+  EXPECT_NEAR(set.corners[0].q.x, 82.838600, 1e-6);
+  EXPECT_NEAR(set.corners[0].q.y, 13.92, 1e-9);
+  EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
+}
+
+TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
+  const Roundabout& g = etoile();
+  const BodyOffsets o = etoile_offsets();
+  // invisible OD 10 deg into the ring: entry edge or circle, entry median, island
+  {
+    const BoundarySet set = boundary_set(g, corridor(0, 6), Zone::Ring, deg2rad(10.0), o);
+    ASSERT_EQ(set.group_count, 3);
+    EXPECT_EQ(set.groups[0].count, 2);
+    EXPECT_FALSE(set.groups[0].gated);
+    EXPECT_NEAR(set.groups[1].member[0].clearance({70.0, 5.0}), 5.0 - 0.95, 1e-9);
+    EXPECT_EQ(set.groups[2].member[0].kind, Constraint::Kind::OutsideCircle);
+    ASSERT_EQ(set.corner_count, 1);
+    EXPECT_NEAR(set.corners[0].q.y, 13.92, 1e-9);
+  }
+  // next-branch OD (30.5 deg): both mouths in range at 15 deg
+  {
+    const Corridor c = corridor(0, 1);
+    const BoundarySet set = boundary_set(g, c, Zone::Ring, deg2rad(15.0), o);
+    ASSERT_EQ(set.group_count, 5);
+    EXPECT_FALSE(set.groups[0].gated);  // entry edge or circle
+    EXPECT_TRUE(set.groups[1].gated);   // exit mouth of Friedland
+    const Branch& f = g.branch(1);
+    const Vec2 q = 90.0 * f.a - 2.0 * f.n;
+    EXPECT_NEAR(set.groups[1].member[0].clearance(q), 6.6 - 0.95 - 2.0, 1e-9);
+    // the arc: outside 65 + margin
+    EXPECT_EQ(set.groups[4].member[0].kind, Constraint::Kind::OutsideCircle);
+    EXPECT_NEAR(set.groups[4].member[0].radius, 65.1, 1e-12);
+    EXPECT_FALSE(set.groups[4].hard);
+    ASSERT_EQ(set.corner_count, 2);
+    EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
+    EXPECT_NEAR(norm(set.corners[1].q), kRout, 1e-9);
+    EXPECT_NEAR(f.lateral(set.corners[1].q), -6.6, 1e-9);
+  }
+  // visible OD mid-ring: the chord offset by the margin, and the island
+  {
+    const Corridor c = corridor(0, 3);
+    const BoundarySet set = boundary_set(g, c, Zone::Ring, deg2rad(45.0), o);
+    ASSERT_EQ(set.group_count, 3);
+    EXPECT_EQ(set.corner_count, 0);
+    EXPECT_NEAR(set.groups[1].member[0].clearance(polar_pt(70.0, 45.0)), 70.0 - 84.0 * std::sqrt(0.5) - 0.1,
+                1e-9);
+    EXPECT_EQ(set.groups[2].member[0].kind, Constraint::Kind::OutsideCircle);
+  }
+  // exit branch: exit edge or circle, and the exit median only; the exit corner
+  // stays (the body may still be passing it)
+  {
+    const BoundarySet set = boundary_set(g, corridor(0, 6), Zone::ExitBranch, kPi, o);
+    ASSERT_EQ(set.group_count, 2);
+    ASSERT_EQ(set.corner_count, 1);
+    EXPECT_NEAR(set.corners[0].q.y, 11.72, 1e-9);
+    EXPECT_NEAR(set.groups[0].member[0].clearance({-100.0, 5.0}), 11.72 - 0.95 - 5.0, 1e-9);
+    EXPECT_NEAR(set.groups[1].member[0].clearance({-100.0, 5.0}), 5.0 - 0.95, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace lanefree
