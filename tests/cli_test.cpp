@@ -272,6 +272,12 @@ TEST_F(Cli, VersionHelpAndUsage) {
   r = run(dir_.path(), {"run", "x.toml", "--no-such-option"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_FALSE(fs::exists(dir_ / "runs"));
+
+  // a command-line value CLI11 cannot convert (its message has a second, "Run with --help" line)
+  r = run(dir_.path(), {"run", "x.toml", "--seed", "abc"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_TRUE(contains(r.err, "--seed")) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "runs"));
 }
 
 TEST_F(Cli, CheckDescribesEtoile) {
@@ -366,6 +372,23 @@ TEST_F(Cli, BadSetOverride) {
   expect_rejected({"run", "small.toml", "--out", "out", "--set", "speed.v_star=25"},
                   {"--set", "speed.v_star"});
   expect_rejected({"check", "small.toml", "--set", "vehicle.no_such_key=1"}, {"--set", "vehicle.no_such_key"});
+}
+
+TEST_F(Cli, BadSeedOption) {
+  GTEST_SKIP() << "known issue: `lanefree run small.toml --seed -5` runs with the file's seed and exits 0 "
+                  "(main.cpp treats any negative --seed as 'not given'), and `--seed 99999999999999999999` "
+                  "runs with seed 9223372036854775807; expected exit 2 with a message naming --seed";
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  expect_rejected({"run", "small.toml", "--out", "out", "--seed", "-5"}, {"--seed"});
+  expect_rejected({"run", "small.toml", "--out", "out", "--seed", "99999999999999999999"}, {"--seed"});
+}
+
+TEST_F(Cli, DirectoryAsScenario) {
+  GTEST_SKIP() << "known issue: `lanefree run <a directory>` reports \"<dir>: key 'geometry.branches': "
+                  "expected at least 1 branch\" (the directory reads as an empty file); expected a "
+                  "'cannot read scenario file' message";
+  fs::create_directories(dir_ / "adir.toml");
+  expect_rejected({"run", "adir.toml", "--out", "out"}, {"adir.toml", "cannot"});
 }
 
 // ---------------------------------------------------------------------------
@@ -554,6 +577,21 @@ TEST_F(Cli, BadInputKeepsPreviousRun) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_EQ(read_text(dir_ / "run" / "trips.csv"), before);
   EXPECT_TRUE(leftovers(dir_.path()).empty());
+}
+
+TEST_F(Cli, OutWithTrailingSlash) {
+  GTEST_SKIP() << "known issue: `lanefree run small.toml --out run/` exits 1 with \"filesystem error: cannot "
+                  "rename: Invalid argument [run/] [run/.old-PID]\" and leaves an empty run/ (StagedDir "
+                  "takes parent_path() of \"run/\" as \"run\" and stages inside the final directory); "
+                  "expected the same result as --out run";
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  for (int i = 0; i < 2; ++i) {  // fresh, then replacing
+    const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run/", "--quiet"});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_TRUE(fs::exists(dir_ / "run" / "summary.json"));
+    EXPECT_TRUE(leftovers(dir_.path()).empty());
+    EXPECT_TRUE(leftovers(dir_ / "run").empty());
+  }
 }
 
 TEST_F(Cli, StrictReturns3OnlyWhenTheAuditFails) {

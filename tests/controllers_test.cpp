@@ -293,7 +293,7 @@ TEST_P(BoundaryStraightEdge, FullLockTowardEdgeReachesItWithoutCrossing) {
   EXPECT_LT(st.max_abs_orientation_after_30s, 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(SpeedsAndHeadings, BoundaryStraightEdge,
+INSTANTIATE_TEST_SUITE_P(Boundary, BoundaryStraightEdge,
                          ::testing::Values(StraightCase{12.0, 30.0}, StraightCase{3.0, 30.0},
                                            StraightCase{25.0, 30.0}, StraightCase{12.0, 10.0},
                                            StraightCase{12.0, 45.0}, StraightCase{12.0, 60.0},
@@ -326,16 +326,10 @@ TEST(Boundary, HeadOnApproachIsStillBounded) {
         return std::min({c[0].y, c[1].y, c[2].y, c[3].y});
       },
       [](const VehicleState& s) { return wrap_pi(s.theta); });
+  // a heading 1 mrad off gives a full-lock bound too: no discontinuity at B = 0
   const CurvatureBounds cb_near =
       boundary_bounds(obs_of(VehicleState{0.0, 8.0, -0.5 * kPi + 1e-3, 12.0}), set, BoundaryParams{}, off);
-  if (cb0.lo == -1e9 && cb0.hi == 1e9 && st.min_corner_clearance < 0.0) {
-    GTEST_SKIP() << "known issue: boundary_bounds skips a constraint when |sigma grad.h_perp| < 1e-6 "
-                    "(heading exactly along -grad g): rear axle (0, 8), theta = -90 deg, v = 12, edge y = 0, "
-                    "nominal tan_delta = 0 gives lo = -1e9, hi = 1e9 (at theta = -90 deg + 1e-3 rad lo = "
-                 << cb_near.lo << " 1/m, full lock); the vehicle drives through the edge, body corner y = "
-                 << st.min_corner_clearance << " m within 3 s (expected >= 0: a full-lock turn keeps the front "
-                    "point >= 2.5 m from the edge)";
-  }
+  EXPECT_TRUE(cb_near.lo > 0.2 || cb_near.hi < -0.2) << cb_near.lo << " " << cb_near.hi;
   EXPECT_GE(st.min_corner_clearance, 0.0);
   // asks for (at least) full lock to one side
   const double c_max = std::tan(deg2rad(vp.delta_max_deg)) / vp.length;
@@ -386,7 +380,7 @@ TEST_P(BoundaryOuterCircle, FullLockOutwardReachesCircleWithoutCrossing) {
   EXPECT_LT(st.max_abs_orientation_after_30s, 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Speeds, BoundaryOuterCircle,
+INSTANTIATE_TEST_SUITE_P(Boundary, BoundaryOuterCircle,
                          ::testing::Values(CircleCase{12.0, 0.0}, CircleCase{3.0, 0.0}, CircleCase{25.0, 0.0},
                                            CircleCase{12.0, -30.0}, CircleCase{25.0, -45.0},
                                            CircleCase{3.0, -60.0}),
@@ -421,7 +415,7 @@ TEST_P(BoundaryIsland, FullLockInwardReachesIslandWithoutTouchingIt) {
   EXPECT_LT(st.max_abs_orientation_after_30s, 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Speeds, BoundaryIsland,
+INSTANTIATE_TEST_SUITE_P(Boundary, BoundaryIsland,
                          ::testing::Values(CircleCase{12.0, 0.0}, CircleCase{3.0, 0.0}, CircleCase{25.0, 0.0},
                                            CircleCase{12.0, 30.0}, CircleCase{25.0, 45.0},
                                            CircleCase{3.0, 60.0}),
@@ -627,11 +621,11 @@ TEST(StraightNlfc, OrientationErrorShrinksFasterWithExitingGains) {
   EXPECT_LT(straight_orientation_time(p.exiting, 8.0, 1e-3, &mono), 10.0);
 }
 
-// (9): with |xi| near Theta the orientation barrier must make the controller
-// refuse to turn further out: the barrier term A/(v (cos xi - cos Theta)^2)
-// grows without bound. lanefree floors (cos xi - cos Theta) at 0.02, which is
-// larger than 1 - cos(Theta) for Theta < 11.5 deg: with the entering Theta = 10 deg
-// the barrier is a constant and never engages.
+// (9): the orientation barrier A/(v (cos xi - cos Theta)^2) grows without bound
+// as |xi| -> Theta, so no interaction term can push |xi| past Theta. lanefree
+// floors (cos xi - cos Theta) at 0.02 (kBarrierFloor), which is larger than
+// 1 - cos(Theta) for Theta < 11.5 deg: with the entering Theta = 10 deg the
+// barrier is a constant and never engages.
 TEST(StraightNlfc, EnteringOrientationBarrierEngagesNearTheta) {
   const StraightNlfcParams p;
   const VehicleParams vp = vehicle();
@@ -644,14 +638,36 @@ TEST(StraightNlfc, EnteringOrientationBarrierEngagesNearTheta) {
   };
   const double g2 = gain_at(2.0);
   const double g95 = gain_at(9.5);
-  if (std::abs(g95 - g2) < 1e-9 * std::abs(g2)) {
-    GTEST_SKIP() << "known issue: straight NLFC orientation barrier is inactive for Theta = 10 deg "
-                    "(entering): kBarrierFloor 0.02 > 1 - cos(10 deg) = 0.0152, so "
-                    "max(cos xi - cos Theta, 0.02) = 0.02 for every xi; steering gain per sin(xi) at "
-                    "xi = 2 deg and 9.5 deg are both "
-                 << g2 << " (expected the 9.5 deg one to be far smaller)";
+  // a neighbour alongside (front axle level with the ego's, 2.5 m to its left,
+  // driving straight at v*) pushes the ego to the right for 10 s
+  VehicleState s{0.0, 0.0, 0.0, kVStar};
+  Vec2 nbf{vp.length, 2.5};
+  double max_xi = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const NeighborObs nb[] = {NeighborObs{nbf.x, nbf.y, 0.0, kVStar, 1.0}};
+    const NlfcOutput o = straight_nlfc(obs_of(s), 0.0, kVStar, nb, p, g, vp);
+    s = step_exact(s, limited(o.tan_delta, o.F, CurvatureBounds{}, s.v, vp), vp.length, kDt);
+    nbf.x += kVStar * kDt;
+    max_xi = std::max(max_xi, std::abs(wrap_pi(s.theta)));
   }
   EXPECT_LT(g95, 0.1 * g2);
+  EXPECT_LE(max_xi, deg2rad(g.Theta_deg));
+}
+
+// the same barrier with the exiting Theta = 80 deg does engage
+TEST(StraightNlfc, ExitingOrientationBarrierEngagesNearTheta) {
+  const StraightNlfcParams p;
+  const VehicleParams vp = vehicle();
+  auto gain_at = [&](double xi_deg) {
+    const double xi = deg2rad(xi_deg);
+    const NlfcOutput o = straight_nlfc(EgoObs{0.0, 0.0, xi, kVStar}, 0.0, kVStar, {}, p, p.exiting, vp);
+    return -o.tan_delta / std::sin(xi);
+  };
+  // denominators v* + A/(v* gap^2): 12.06 at 10 deg, 47.4 at 78 deg, and the floored
+  // 116 beyond 78.8 deg (cos xi - cos 80 deg < 0.02)
+  EXPECT_LT(gain_at(78.0), 0.3 * gain_at(10.0));
+  EXPECT_LT(gain_at(79.5), 0.15 * gain_at(10.0));
+  EXPECT_LT(gain_at(79.5), gain_at(78.0));
 }
 
 // a neighbour with its front axle 10 m ahead / behind on the axis, same direction

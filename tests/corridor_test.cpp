@@ -20,14 +20,17 @@ constexpr double kRin = 46.0;
 constexpr double kRout = 84.0;
 
 const ScenarioDef& etoile_scenario() {
-  static const ScenarioDef s = load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml");
+  static const ScenarioDef s =
+      load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml");
   return s;
 }
 const Roundabout& etoile() {
   static const Roundabout g(etoile_scenario().geometry);
   return g;
 }
-Corridor corridor(int o, int d) { return make_corridor(etoile(), o, d, etoile_scenario().params.corridor); }
+Corridor corridor(int o, int d) {
+  return make_corridor(etoile(), o, d, etoile_scenario().params.corridor);
+}
 
 Vec2 polar_pt(double r, double phi_deg) { return r * unit(deg2rad(phi_deg)); }
 
@@ -74,15 +77,19 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
       // the visible ones are exactly those whose chord clears the island:
       // half-angle <= acos(46/84) = 56.8 deg (3 branches away spans at most 92.9 deg,
       // 4 away at least 116.1 deg on the Etoile)
-      if (c.kind == OdKind::Visible) EXPECT_GE(kRout * std::cos(0.5 * c.total), kRin);
-      if (c.kind == OdKind::Invisible && k != 0) EXPECT_LT(kRout * std::cos(0.5 * c.total), kRin);
+      if (c.kind == OdKind::Visible) {
+        EXPECT_GE(kRout * std::cos(0.5 * c.total), kRin);
+      }
+      if (c.kind == OdKind::Invisible && k != 0) {
+        EXPECT_LT(kRout * std::cos(0.5 * c.total), kRin);
+      }
     }
   }
   // hand values
   EXPECT_NEAR(corridor(0, 3).total, 0.5 * kPi, 1e-12);
   EXPECT_NEAR(corridor(0, 6).total, kPi, 1e-12);
   EXPECT_NEAR(corridor(11, 0).total, deg2rad(31.2), 1e-12);  // Marceau -> Champs-Elysees wraps
-  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-12);         // 84 - 0.5 * (84 - 46)
+  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-12);       // 84 - 0.5 * (84 - 46)
   EXPECT_NEAR(corridor(0, 3).chord_nrm.x, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 3).chord_nrm.y, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 6).phi_b, deg2rad(30.0), 1e-12);
@@ -227,26 +234,32 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
       EXPECT_NEAR(pl.front().y, kRout * g.branch(o).a.y, 1e-12);
       EXPECT_NEAR(pl.back().x, kRout * g.branch(d).a.x, 1e-12);
       EXPECT_NEAR(pl.back().y, kRout * g.branch(d).a.y, 1e-12);
-      if (c.kind == OdKind::Visible) EXPECT_EQ(pl.size(), 2u);
+      if (c.kind == OdKind::Visible) {
+        EXPECT_EQ(pl.size(), 2u);
+      }
       for (size_t i = 0; i < pl.size(); ++i) {
         double pr = progress_of(c, pl[i]);
         if (pr > kTwoPi - 1e-6) pr = 0.0;
         if (i == 0) pr = 0.0;
         if (i + 1 == pl.size()) pr = c.total;
-        EXPECT_TRUE(contains_near(c, pl[i], pr, 1e-9)) << i << " (" << pl[i].x << ", " << pl[i].y << ")";
+        EXPECT_TRUE(contains_near(c, pl[i], pr, 1e-9))
+            << i << " (" << pl[i].x << ", " << pl[i].y << ")";
         // every point lies in the ring (the chord, the arc, or the island circle)
         EXPECT_GE(norm(pl[i]), kRin - 1e-9);
         EXPECT_LE(norm(pl[i]), kRout + 1e-9);
       }
       // interior arc points: next-branch on the 65 m arc, invisible on the island
-      if (c.kind == OdKind::NextBranch) EXPECT_NEAR(norm(pl[1]), 65.0, 1e-9);
+      if (c.kind == OdKind::NextBranch) {
+        EXPECT_NEAR(norm(pl[1]), 65.0, 1e-9);
+      }
       if (c.kind == OdKind::Invisible) {
         EXPECT_NEAR(norm(pl[1]), kRin, 1e-9);
         EXPECT_NEAR(norm(pl[pl.size() - 2]), kRin, 1e-9);
         // the arc ends phi_b = 30 deg before the destination axis
         const Vec2 last_arc = pl[pl.size() - 2];
-        EXPECT_NEAR(wrap_pi(std::atan2(last_arc.y, last_arc.x) - (g.branch(d).angle - deg2rad(30.0))), 0.0,
-                    1e-9);
+        EXPECT_NEAR(
+            wrap_pi(std::atan2(last_arc.y, last_arc.x) - (g.branch(d).angle - deg2rad(30.0))), 0.0,
+            1e-9);
       }
     }
   }
@@ -265,12 +278,13 @@ TEST(CorridorBoundarySet, OffsetsByHand) {
   EXPECT_DOUBLE_EQ(o.width, 1.7);
   EXPECT_DOUBLE_EQ(o.length, 4.2);
   EXPECT_DOUBLE_EQ(o.margin, 0.1);
-  EXPECT_NEAR(o.line, 0.95, 1e-12);   // w/2 + margin
+  EXPECT_NEAR(o.line, 0.95, 1e-12);  // w/2 + margin
   EXPECT_NEAR(o.outer, 0.95, 1e-12);
   // side = 46 + 0.85 + 0.1 + 4.2^2 / (8 * 46) = 46.9979348; rho = hypot(side, 4.2)
   EXPECT_NEAR(o.inner_radius, outside_circle_front_radius(kRin, o), 1e-12);
   EXPECT_NEAR(o.inner_radius, 47.185229, 1e-6);
-  EXPECT_GE(std::sqrt(o.inner_radius * o.inner_radius - o.length * o.length), kRin + 0.5 * o.width + o.margin);
+  EXPECT_GE(std::sqrt(o.inner_radius * o.inner_radius - o.length * o.length),
+            kRin + 0.5 * o.width + o.margin);
 }
 
 TEST(CorridorBoundarySet, IslandOffsetKeepsTheBodyClear) {
@@ -285,7 +299,8 @@ TEST(CorridorBoundarySet, IslandOffsetKeepsTheBodyClear) {
       const double s = deg2rad(s_deg);
       // |rear + L h|^2 = r^2 + L^2 - 2 r L sin(s) = rho^2
       const double L = o.length;
-      const double r = L * std::sin(s) + std::sqrt(L * L * std::sin(s) * std::sin(s) - L * L + o.inner_radius * o.inner_radius);
+      const double r = L * std::sin(s) + std::sqrt(L * L * std::sin(s) * std::sin(s) - L * L +
+                                                   o.inner_radius * o.inner_radius);
       const double phi = deg2rad(phi_deg);
       const double theta = phi + 0.5 * kPi + s;
       const Body b{r * unit(phi), theta, o.length, o.width};
@@ -370,7 +385,8 @@ TEST(CorridorBoundarySet, InvisibleNearExitMouth) {
   // at 140 deg it is, and the approach line (from 150 - 5 deg) is not yet
   auto count_kind = [](const BoundarySet& b, Constraint::Kind k) {
     int n = 0;
-    for (int i = 0; i < b.group_count; ++i) n += b.groups[static_cast<size_t>(i)].member[0].kind == k;
+    for (int i = 0; i < b.group_count; ++i)
+      n += b.groups[static_cast<size_t>(i)].member[0].kind == k;
     return n;
   };
   EXPECT_EQ(count_kind(set, Constraint::Kind::OutsideCircle), 0);
@@ -406,6 +422,25 @@ TEST(CorridorBoundarySet, EntryBranchZone) {
   EXPECT_NEAR(set.corners[0].q.x, 82.838600, 1e-6);
   EXPECT_NEAR(set.corners[0].q.y, 13.92, 1e-9);
   EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
+
+  // visible ODs raise the entry median to mouth_clearance / tan(total / 2) (the
+  // chord then leaves mouth_clearance = 2 m along the axis at that lateral): 0 -> 3,
+  // total 90 deg: 2 / tan(45 deg) = 2 m; 0 -> 2, total 57.1 deg: 2 / tan(28.55 deg)
+  // = 3.67589 m
+  const Corridor c3 = corridor(0, 3);
+  EXPECT_NEAR(c3.entry_lateral_min, 2.0, 1e-12);
+  const BoundarySet s3 = boundary_set(g, c3, Zone::EntryBranch, 0.02, o);
+  ASSERT_GE(s3.group_count, 2);
+  EXPECT_NEAR(s3.groups[1].member[0].clearance({100.0, 5.0}), 5.0 - 2.0, 1e-9);
+  const Corridor c2 = corridor(0, 2);
+  EXPECT_NEAR(c2.entry_lateral_min, 3.67589, 1e-5);
+  // at that lateral the chord is mouth_clearance inside the outer circle along the axis
+  const double lat = c2.entry_lateral_min;
+  const double chord_x = (kRout * std::cos(0.5 * c2.total) - lat * std::sin(0.5 * c2.total)) /
+                         std::cos(0.5 * c2.total);
+  EXPECT_NEAR(kRout - chord_x, 2.0, 1e-9);
+  EXPECT_DOUBLE_EQ(corridor(0, 6).entry_lateral_min, 0.0);
+  EXPECT_DOUBLE_EQ(corridor(0, 1).entry_lateral_min, 0.0);
 }
 
 TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
@@ -447,8 +482,8 @@ TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
     const BoundarySet set = boundary_set(g, c, Zone::Ring, deg2rad(45.0), o);
     ASSERT_EQ(set.group_count, 3);
     EXPECT_EQ(set.corner_count, 0);
-    EXPECT_NEAR(set.groups[1].member[0].clearance(polar_pt(70.0, 45.0)), 70.0 - 84.0 * std::sqrt(0.5) - 0.1,
-                1e-9);
+    EXPECT_NEAR(set.groups[1].member[0].clearance(polar_pt(70.0, 45.0)),
+                70.0 - 84.0 * std::sqrt(0.5) - 0.1, 1e-9);
     EXPECT_EQ(set.groups[2].member[0].kind, Constraint::Kind::OutsideCircle);
   }
   // exit branch: exit edge or circle, and the exit median only; the exit corner

@@ -69,7 +69,7 @@ TEST(OrientationShortestPath, VisibleChord) {
   // on the outer circle the chord to a point 60 deg ahead makes half of 60 deg
   // with the tangent, inward: s = +30 deg
   EXPECT_NEAR(sp(kRout, deg2rad(60.0)), deg2rad(30.0), 1e-12);
-  EXPECT_NEAR(sp(kRout, deg2rad(60.0), 2.0), deg2rad(30.0), 1e-12);   // independent of phi
+  EXPECT_NEAR(sp(kRout, deg2rad(60.0), 2.0), deg2rad(30.0), 1e-12);  // independent of phi
   EXPECT_NEAR(sp(kRout, deg2rad(60.0), -2.5), deg2rad(30.0), 1e-12);
   for (double deg = 5.0; deg <= 110.0; deg += 5.0) {
     EXPECT_NEAR(sp(kRout, deg2rad(deg), 0.7), deg2rad(0.5 * deg), 1e-12) << deg;
@@ -127,7 +127,8 @@ TEST(OrientationMinDeviation, Eq26) {
   EXPECT_NEAR(min_deviation(kRout, 1.0, kRout), 0.0, 1e-15);
   EXPECT_NEAR(min_deviation(kRout, 0.0, kRout), 0.0, 1e-15);
   // r = 65, 1 rad: ln 84 - ln 65 = 0.2564295, atan(-0.2564295) = -0.2510208
-  EXPECT_NEAR(min_deviation(65.0, 1.0, kRout), std::atan(-(std::log(84.0) - std::log(65.0)) / 1.0), 1e-12);
+  EXPECT_NEAR(min_deviation(65.0, 1.0, kRout), std::atan(-(std::log(84.0) - std::log(65.0)) / 1.0),
+              1e-12);
   EXPECT_NEAR(min_deviation(65.0, 1.0, kRout), -0.2510208, 1e-7);
   EXPECT_NEAR(min_deviation(65.0, 2.0, kRout), std::atan(-0.2564295 / 2.0), 1e-7);
   // remaining -> 0 with r < R_out: -> -pi/2 (straight outward)
@@ -137,14 +138,17 @@ TEST(OrientationMinDeviation, Eq26) {
   // outside the outer circle r is clamped to R_out
   EXPECT_NEAR(min_deviation(90.0, 1.0, kRout), 0.0, 1e-15);
   // always outward or zero on the ring
-  for (double r = kRin; r <= kRout; r += 4.0) EXPECT_LE(min_deviation(r, 2.0, kRout), 0.0);
+  for (double r = kRin; r <= kRout; r += 4.0) {
+    EXPECT_LE(min_deviation(r, 2.0, kRout), 0.0);
+  }
 }
 
 TEST(OrientationDesired, ConvexCombinationEq27) {
   struct Case {
     double r, phi, remaining;
   };
-  const Case cases[] = {{65.0, 0.3, 1.0}, {84.0, 1.0, deg2rad(60.0)}, {55.0, -2.0, 4.0}, {46.0, 0.0, 3.0}};
+  const Case cases[] = {
+      {65.0, 0.3, 1.0}, {84.0, 1.0, deg2rad(60.0)}, {55.0, -2.0, 4.0}, {46.0, 0.0, 3.0}};
   for (const Case& c : cases) {
     const double s_sp = shortest_path_deviation(c.r, c.phi, c.remaining, kRin, kRout);
     const double s_md = min_deviation(c.r, c.remaining, kRout);
@@ -156,12 +160,14 @@ TEST(OrientationDesired, ConvexCombinationEq27) {
   }
   // by hand at r = 65, phi = 0.3, 1 rad ahead: s_SP = 0.2706879, s_MD = -0.2510208
   EXPECT_NEAR(desired_deviation(0.0, 65.0, 0.3, 1.0, kRin, kRout), -0.2510208, 1e-7);
-  EXPECT_NEAR(desired_deviation(0.2, 65.0, 0.3, 1.0, kRin, kRout), 0.2 * 0.2706879 + 0.8 * -0.2510208, 1e-7);
-  EXPECT_NEAR(desired_deviation(0.55, 65.0, 0.3, 1.0, kRin, kRout), 0.55 * 0.2706879 + 0.45 * -0.2510208,
-              1e-7);
+  EXPECT_NEAR(desired_deviation(0.2, 65.0, 0.3, 1.0, kRin, kRout),
+              0.2 * 0.2706879 + 0.8 * -0.2510208, 1e-7);
+  EXPECT_NEAR(desired_deviation(0.55, 65.0, 0.3, 1.0, kRin, kRout),
+              0.55 * 0.2706879 + 0.45 * -0.2510208, 1e-7);
   EXPECT_NEAR(desired_deviation(1.0, 65.0, 0.3, 1.0, kRin, kRout), 0.2706879, 1e-7);
   // on the outer circle, 60 deg ahead: s_MD = 0, so s_d = alpha * 30 deg
-  EXPECT_NEAR(desired_deviation(0.55, kRout, 0.0, deg2rad(60.0), kRin, kRout), 0.55 * deg2rad(30.0), 1e-12);
+  EXPECT_NEAR(desired_deviation(0.55, kRout, 0.0, deg2rad(60.0), kRin, kRout), 0.55 * deg2rad(30.0),
+              1e-12);
 }
 
 }  // namespace

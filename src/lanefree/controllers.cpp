@@ -10,11 +10,14 @@ namespace lanefree {
 namespace {
 // speeds below this are treated as this when converting a yaw rate into a steering angle
 constexpr double kSteerSpeedFloor = 0.5;  // m/s
-// lower cap of (cos e - cos Theta) in the orientation barrier: the barrier of (9)/(14)
-// is singular at |e| = Theta and meaningless beyond it
+// lower cap of (cos e - cos Theta) in the orientation barrier, as a share of
+// (1 - cos Theta): the barrier of (9)/(14) is singular at |e| = Theta and
+// meaningless beyond it (decisions.md D9)
 constexpr double kBarrierFloor = 0.02;
 
-double barrier_gap(double cos_e, double cos_theta) { return std::max(cos_e - cos_theta, kBarrierFloor); }
+double barrier_gap(double cos_e, double cos_theta) {
+  return std::max(cos_e - cos_theta, kBarrierFloor * (1.0 - cos_theta));
+}
 }  // namespace
 
 double potential_derivative(double d, double gamma1, double gamma2, double gamma3) {
@@ -208,8 +211,10 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     const Vec2 grad = c.gradient(pf);
     // (29)/(33)/(34) in path length on the body front: dg/dl = grad.h + sigma c grad.h_perp >= -kappa g
     const double A0 = dot(grad, h);
-    const double B = sigma * dot(grad, hn);
-    if (std::abs(B) < 1e-6) continue;
+    double B = sigma * dot(grad, hn);
+    // heading straight at the boundary: either turn works, take the left one
+    // rather than dropping the bound (a tiny |B| then asks for full lock)
+    if (std::abs(B) < 1e-6) B = B >= 0.0 ? 1e-6 : -1e-6;
     const double bound = (-bp.kappa * gbest - A0) / B;
     if (B > 0.0) {
       tighten_lo(grp.hard ? lo_h : lo_s, bound, gbest);

@@ -48,12 +48,15 @@ struct CornerConstraint {
 
 // Everything the boundary controllers of one vehicle see this step.
 struct BoundarySet {
-  std::array<ConstraintGroup, 8> groups{};
+  std::array<ConstraintGroup, 16> groups{};
   int group_count = 0;
   std::array<CornerConstraint, 2> corners{};
   int corner_count = 0;
 
-  void add(const ConstraintGroup& g) { groups[static_cast<size_t>(group_count++)] = g; }
+  bool full() const { return group_count >= static_cast<int>(groups.size()); }
+  void add(const ConstraintGroup& g) {
+    if (!full()) groups[static_cast<size_t>(group_count++)] = g;
+  }
   void add_corner(CornerConstraint c) { corners[static_cast<size_t>(corner_count++)] = c; }
 };
 

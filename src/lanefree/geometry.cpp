@@ -138,32 +138,53 @@ Body shrunk(const Body& b, double tol) {
 }  // namespace
 
 bool Roundabout::body_on_road(const Body& body, double tolerance) const {
-  return body_offroad_depth(shrunk(body, tolerance)) <= 0.0;
-}
-
-double Roundabout::body_offroad_depth(const Body& body) const {
+  const Body b = shrunk(body, tolerance);
   Vec2 corners[4];
-  body_corners(body, corners);
-  double depth = 0.0;
-  // the island: the body must keep at least R_in from the centre
-  const double d0 = point_polygon_distance({0.0, 0.0}, corners, 4);
-  depth = std::max(depth, r_in_ - d0);
-  // each gap wedge: clip the body to it, then the farthest clipped vertex tells
-  // whether any of that part lies outside the outer circle (exact for convex sets)
+  body_corners(b, corners);
+  if (point_polygon_distance({0.0, 0.0}, corners, 4) < r_in_) return false;
+  // each gap wedge: clip the body to it; the part lies outside the outer circle
+  // iff a clipped vertex does (the farthest point of a convex set is a vertex)
   Vec2 a[8];
   Vec2 c[12];
   for (const GapPiece& g : gaps_) {
     const int na = clip(corners, 4, g.n1, g.c1, a);
     if (na == 0) continue;
     const int nc = clip(a, na, g.n2, g.c2, c);
-    for (int i = 0; i < nc; ++i) {
-      const double radial = norm(c[i]) - r_out_;
-      if (radial <= 0.0) continue;
-      double d = radial;
-      if (g.edge1) d = std::min(d, dot(c[i], g.n1) - g.c1);
-      if (g.edge2) d = std::min(d, dot(c[i], g.n2) - g.c2);
-      depth = std::max(depth, d);
+    for (int i = 0; i < nc; ++i)
+      if (dot(c[i], c[i]) > r_out_ * r_out_) return false;
+  }
+  return true;
+}
+
+double Roundabout::body_offroad_depth(const Body& body) const {
+  Vec2 corners[4];
+  body_corners(body, corners);
+  // the island: how far the body reaches inside R_in
+  double depth = std::max(0.0, r_in_ - point_polygon_distance({0.0, 0.0}, corners, 4));
+  Vec2 a[8];
+  Vec2 c[12];
+  // is some body point at least d from the road inside this wedge: beyond its branch
+  // edges by d and outside the outer circle by d? (exact for the convex clipped part)
+  auto reaches = [&](const GapPiece& g, double d) {
+    const int na = clip(corners, 4, g.n1, g.c1 + (g.edge1 ? d : 0.0), a);
+    if (na == 0) return false;
+    const int nc = clip(a, na, g.n2, g.c2 + (g.edge2 ? d : 0.0), c);
+    const double r = r_out_ + d;
+    for (int i = 0; i < nc; ++i)
+      if (dot(c[i], c[i]) > r * r) return true;
+    return false;
+  };
+  for (const GapPiece& g : gaps_) {
+    if (!reaches(g, 0.0)) continue;
+    // bisection on d: the largest distance of a body point from the road in this wedge
+    double lo = 0.0;
+    double hi = 1.0;
+    for (const Vec2& q : corners) hi = std::max(hi, norm(q) - r_out_ + 1.0);
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (reaches(g, mid) ? lo : hi) = mid;
     }
+    depth = std::max(depth, lo);
   }
   return depth;
 }

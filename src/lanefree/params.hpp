@@ -45,8 +45,9 @@ struct SimulationParams {
   std::uint64_t seed = 1;     // random generator seed (alpha draws, demand)
   bool stop_on_collision = false;
   double offroad_tolerance = 0.05;  // m, body-off-road audit tolerance
-  // pairs whose potential (11) is below this fraction of its peak are not evaluated
-  double interaction_tolerance = 1e-3;
+  // m/s^2: neighbours far enough that their potential (11) could change an
+  // acceleration by less than this are not evaluated (decisions.md D18)
+  double interaction_tolerance = 0.01;
 };
 
 // [speed]
@@ -91,7 +92,7 @@ struct CircularNlfcParams {
   double p = 3.0;         // ellipse shape of (15)
   double gamma1_0 = 0.0004;
   double gamma1_v = 0.03;
-  double gamma3 = 9.0;    // not printed for the circular NLFC (note 5): straight value
+  double gamma3 = 0.0;    // not printed for the circular NLFC (note 5): decisions.md D11
   double mu1 = 10.0;      // 1/s, speed gain (see docs/decisions.md, D3)
   // add the rate of change of s_d along the path to the yaw rate (an extension;
   // false gives the paper's law, which assumes a constant s_d; decisions.md D8)

@@ -83,6 +83,8 @@ void write_text(const fs::path& p, const std::string& text) {
   if (!f) throw std::runtime_error("cannot write " + p.string());
 }
 
+constexpr const char* kConflictNames[] = {"none", "cross", "leader"};
+
 std::string fmt_opt(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(); }
 
 nlohmann::json corridors_json(const Model& m) {
@@ -144,7 +146,7 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
     traj = std::fopen((dir.path() / "trajectories.csv").c_str(), "wb");
     if (!traj) throw std::runtime_error("cannot write " + (dir.path() / "trajectories.csv").string());
     std::setvbuf(traj, nullptr, _IOFBF, 1 << 20);
-    std::fputs("t,id,x,y,theta,v,F,delta,phase,s_d,in_corridor,offroad\n", traj);
+    std::fputs("t,id,x,y,theta,v,F,delta,phase,s_d,in_corridor,offroad,v_desired,conflict,conflict_with\n", traj);
   }
   RunResult res;
   std::vector<Row> rows;
@@ -161,9 +163,9 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
     if (traj) {
       buf.clear();
       for (const Row& r : rows)
-        fmt::format_to(std::back_inserter(buf), "{:.3f},{},{:.6f},{:.6f},{:.7f},{:.6f},{:.6f},{:.7f},{},{:.6f},{:d},{:.4f}\n",
+        fmt::format_to(std::back_inserter(buf), "{:.3f},{},{:.6f},{:.6f},{:.7f},{:.6f},{:.6f},{:.7f},{},{:.6f},{:d},{:.4f},{:.3f},{},{}\n",
                        t, r.id, r.x, r.y, r.theta, r.v, r.F, r.delta, to_string(r.phase), r.s_d,
-                       r.in_corridor ? 1 : 0, r.offroad);
+                       r.in_corridor ? 1 : 0, r.offroad, r.v_desired, kConflictNames[r.conflict], r.conflict_with);
       std::fwrite(buf.data(), 1, buf.size(), traj);
     }
     if (opt.progress && sim.time() >= next_progress) {
@@ -203,6 +205,7 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   s["trips"] = res.trips;
   s["exited"] = res.exited;
   s["audit"] = audit_to_json(res.audit);
+  s["interaction_cutoff_m"] = model->interaction_cutoff;
   s["parameters"] = scenario_to_json(scenario);
   res.summary = s;
   // wall time is the one non-deterministic value: kept apart so that the rest compares byte for byte

@@ -100,9 +100,13 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
       const double d_obs = norm(cand[k] - ob.front);
       if (yields(ego, ob, d_ego, d_obs, rotating_priority)) consider(d_ego, ConflictKind::CrossPoint, ob.id, 0.0);
     }
-    // (iii) the closest vehicle in a narrow corridor around the ego's own path
+    // (iii) the closest vehicle in a narrow corridor around the ego's own path;
+    // oncoming vehicles (e.g. in the other half of a branch) are not leaders,
+    // their paths are handled as crossings (decisions.md D15)
     bool in_path = false;
-    if (ego.circular) {
+    if (std::cos(ob.theta - ego.theta) <= 0.0) {
+      in_path = false;
+    } else if (ego.circular) {
       const double dphi = ccw_angle(ego.p, ob.p);
       in_path = dphi < 0.5 * kPi && std::abs(norm(ob.p) - r_ego) < lateral_gate;
     } else {

@@ -734,7 +734,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star, "density.min_desired_speed",
             d.min_desired_speed, fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
   c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
-  c.open("simulation.interaction_tolerance", p.simulation.interaction_tolerance, 0.0, 0.5);
+  c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
   c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
   c.non_negative("release.clear_distance", p.release.clear_distance);
 }

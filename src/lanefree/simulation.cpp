@@ -33,14 +33,22 @@ Model::Model(const ScenarioDef& def)
     for (int d = 0; d < n; ++d) corridors.push_back(make_corridor(geometry, o, d, P.corridor));
   for (int k = 0; k < n; ++k) sectors.push_back(entry_sector(geometry, k, P.density));
   rho_max = max_density(P.vehicle, P.density);
-  // (11): |V'(d)| / gamma1 = 1 / (1 + exp(d / gamma2 - gamma3)) < tol  for  d > gamma2 (gamma3 + ln(1/tol - 1));
-  // the elliptic distances (10), (15), (45) are never shorter than the Euclidean one
+  // (11): |V'(d)| <= gamma1 eps  when  d >= gamma2 (gamma3 + ln(1/eps - 1)). A neighbour
+  // moves an acceleration by at most gamma1(v_max) eps v_max / v* through (9) and by
+  // (R_out / w*) gamma1(v_max) eps v_max through Phi of (13)-(14); eps is chosen so that
+  // both stay below simulation.interaction_tolerance (m/s^2). The elliptic distances
+  // (10), (15), (45) are never shorter than the Euclidean one, so the cut-off is safe.
   const double tol = P.simulation.interaction_tolerance;
-  auto reach = [tol](double g2, double g3) { return g2 * (g3 + std::log(1.0 / tol - 1.0)); };
-  interaction_cutoff = std::max({reach(P.straight.gamma2, P.straight.gamma3),
-                                 reach(P.circular.rotating.gamma2, P.circular.gamma3),
-                                 reach(P.circular.entering.gamma2, P.circular.gamma3),
-                                 reach(P.circular.exiting.gamma2, P.circular.gamma3), P.circular.lambda});
+  const double vmax = P.vehicle.v_max;
+  auto reach = [](double eps, double g2, double g3) { return g2 * std::max(0.0, g3 + std::log(1.0 / eps - 1.0)); };
+  const double g1s = P.straight.gamma1_0 + P.straight.gamma1_v * vmax;
+  const double g1c = P.circular.gamma1_0 + P.circular.gamma1_v * vmax;
+  const double eps_s = std::min(0.5, tol * P.speed.v_star / (g1s * vmax));
+  const double eps_c = std::min(0.5, tol * P.speed.omega_star / (geometry.outer_radius() * g1c * vmax));
+  interaction_cutoff = std::max({reach(eps_s, P.straight.gamma2, P.straight.gamma3),
+                                 reach(eps_c, P.circular.rotating.gamma2, P.circular.gamma3),
+                                 reach(eps_c, P.circular.entering.gamma2, P.circular.gamma3),
+                                 reach(eps_c, P.circular.exiting.gamma2, P.circular.gamma3), P.circular.lambda});
   extent = geometry.outer_radius();
   for (const Branch& b : geometry.branches())
     extent = std::max(extent, b.end_along + b.entry_width + b.exit_width + P.vehicle.length);
@@ -77,6 +85,8 @@ struct Decision {
   bool crossed = false;
   bool safety_active = false;
   bool numerical = false;
+  int conflict = 0;
+  int conflict_with = -1;
 };
 
 struct EgoContext {
@@ -98,6 +108,50 @@ struct Senses {
   std::span<const MotionObs> obstacles;    // candidates for the safety controller
   std::span<const Body> bodies;            // for the local density
 };
+
+// Vehicles beside the ego become side boundaries for its boundary controllers:
+// the line of the neighbour's side that faces the ego, offset by w/2 + margin
+// (a lateral complement of the longitudinal safety controller, decisions.md D16).
+void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Body> bodies, const VehicleParams& vp,
+                         const BoundaryParams& bp) {
+  const Vec2 p{ego.x, ego.y};
+  const Vec2 h = unit(ego.theta);
+  const Vec2 hn = perp(h);
+  const double half = 0.5 * vp.width;
+  for (const Body& b : bodies) {
+    if (set.full()) return;
+    if (norm(b.p - p) > 2.0 * vp.length + 6.0) continue;
+    Vec2 c[4];
+    body_corners(b, c);
+    double lmin = 1e9, lmax = -1e9, emin = 1e9, emax = -1e9;
+    for (const Vec2& q : c) {
+      const Vec2 rel = q - p;
+      lmin = std::min(lmin, dot(rel, h));
+      lmax = std::max(lmax, dot(rel, h));
+      emin = std::min(emin, dot(rel, hn));
+      emax = std::max(emax, dot(rel, hn));
+    }
+    if (lmax < -0.5 || lmin > vp.length + 1.0) continue;  // behind, or ahead (longitudinal control)
+    const bool left = emin > half;
+    const bool right = emax < -half;
+    if (!left && !right) continue;
+    if ((left ? emin - half : -emax - half) > 3.0) continue;
+    // the neighbour's side facing the ego, as a half-plane the ego's front must keep to
+    const Vec2 bh = unit(b.theta);
+    Vec2 nrm = perp(bh);
+    const Vec2 centre = b.p + 0.5 * b.length * bh;
+    if (dot(p - centre, nrm) < 0.0) nrm = -1.0 * nrm;
+    Constraint k;
+    k.kind = Constraint::Kind::HalfPlane;
+    k.nrm = nrm;
+    k.p0 = centre + (0.5 * b.width + half + bp.margin) * nrm;
+    ConstraintGroup grp;
+    grp.member[0] = k;
+    grp.count = 1;
+    grp.hard = false;
+    set.add(grp);
+  }
+}
 
 Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const Params& P = m.params();
@@ -152,7 +206,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   // lateral boundary controllers bound the curvature
   const Vec2 pf = p + vp.length * unit(ego.obs.theta);
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
-  const BoundarySet set = boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets);
+  BoundarySet set = boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets);
+  add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);
   double c = nl.tan_delta / vp.length;
   if (c < cb.lo || c > cb.hi) d.boundary_active = true;
@@ -166,6 +221,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
     if (sr.F_s < F) {
       F = sr.F_s;
       d.safety_active = true;
+      d.conflict = static_cast<int>(sr.kind);
+      d.conflict_with = sr.obstacle;
     }
   }
   // input limits
@@ -276,6 +333,9 @@ void Simulation::add_vehicle(int ti) {
   state_.leaving_by.push_back(-1);
   state_.in_corridor.push_back(1);
   state_.offroad.push_back(0.0);
+  state_.v_desired.push_back(t.speed);
+  state_.conflict.push_back(0);
+  state_.conflict_with.push_back(-1);
 }
 
 void Simulation::remove_vehicle(size_t i) {
@@ -296,6 +356,9 @@ void Simulation::remove_vehicle(size_t i) {
   erase(state_.leaving_by);
   erase(state_.in_corridor);
   erase(state_.offroad);
+  erase(state_.v_desired);
+  erase(state_.conflict);
+  erase(state_.conflict_with);
 }
 
 bool Simulation::release_spot_free(const Trip& t) const {
@@ -553,6 +616,9 @@ void Simulation::control(std::vector<Row>& rows) {
     newF[i] = d.F;
     newDelta[i] = d.delta;
     state_.s_d[i] = s_d[i];
+    state_.v_desired[i] = d.v_desired;
+    state_.conflict[i] = d.conflict;
+    state_.conflict_with[i] = d.conflict_with;
     const int pi = static_cast<int>(state_.phase[i]);
     audit_.max_dev[pi] = std::max(audit_.max_dev[pi], std::abs(d.deviation));
     double theta_max = 0.0;
@@ -578,7 +644,8 @@ void Simulation::control(std::vector<Row>& rows) {
     state_.delta[i] = newDelta[i];
     rows.push_back({trips_[static_cast<size_t>(state_.trip[i])].id, state_.x[i], state_.y[i], state_.theta[i],
                     state_.v[i], state_.F[i], state_.delta[i], state_.phase[i], state_.s_d[i],
-                    state_.in_corridor[i] != 0, state_.offroad[i]});
+                    state_.in_corridor[i] != 0, state_.offroad[i], state_.v_desired[i], state_.conflict[i],
+                    state_.conflict_with[i]});
   }
 }
 

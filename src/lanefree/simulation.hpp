@@ -81,6 +81,9 @@ struct WorldState {
   std::vector<int> leaving_by;   // branch the vehicle is leaving by (-1 until it leaves the ring)
   std::vector<std::uint8_t> in_corridor;  // audit of this step: reference point inside its corridor
   std::vector<double> offroad;            // audit of this step: m the body reaches off the road
+  std::vector<double> v_desired;          // adaptive desired speed of this step
+  std::vector<int> conflict;              // safety controller conflict kind of this step (0 none)
+  std::vector<int> conflict_with;         // and the vehicle id behind it
   size_t size() const { return x.size(); }
 };
 
@@ -123,6 +126,9 @@ struct Row {
   double s_d;
   bool in_corridor;
   double offroad;
+  double v_desired;    // adaptive desired speed (17)-(20) used this step
+  int conflict;        // 0 none, 1 cross-point, 2 leader: what the safety controller braked for
+  int conflict_with;   // id of the vehicle behind that conflict, -1 if none
 };
 
 class Simulation {
