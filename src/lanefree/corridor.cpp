@@ -234,11 +234,13 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
 
   // left side: the medians at the mouths (body offset), then the OD's inner
   // corridor boundary, which binds the reference point only (margin offset)
+  // on the branches the median separates the two directions: it bounds the body
+  // as firmly as a road edge (decisions.md D7)
   if (zone == Zone::ExitBranch) {
-    set.add(single(exit_median, false));
+    set.add(single(exit_median, true));
     return set;
   }
-  if (zone == Zone::EntryBranch || psi < kEntryWindow) set.add(single(entry_median, false));
+  if (zone == Zone::EntryBranch || psi < kEntryWindow) set.add(single(entry_median, zone == Zone::EntryBranch));
   if (zone == Zone::Ring && psi > c.total - kEntryWindow) set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
   const double m = off.margin;

@@ -103,21 +103,27 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     // (iii) the closest vehicle in a narrow corridor around the ego's own path;
     // oncoming vehicles (e.g. in the other half of a branch) are not leaders,
     // their paths are handled as crossings (decisions.md D15)
+    // Appendix D.C with one refinement: the obstacle's body centre must be ahead of
+    // the ego's front, so two vehicles side by side never hold each other up
     bool in_path = false;
-    if (std::cos(ob.theta - ego.theta) <= 0.0) {
-      in_path = false;
+    const Vec2 ob_centre = ob.p + 0.5 * vp.length * unit(ob.theta);
+    const bool oncoming = std::cos(ob.theta - ego.theta) <= 0.0;
+    const Skewed oc = to_skewed(ob_centre.x, ob_centre.y, ob.theta, ego.theta);
+    const Skewed ef = to_skewed(ego.front.x, ego.front.y, ego.theta, ego.theta);
+    if (oncoming) {
+      // an oncoming body counts only when it is already inside the ego's own lane width
+      in_path = oc.x >= ef.x && std::abs(oc.y - ego_now.y) < vp.width + 0.3;
     } else if (ego.circular) {
-      const double dphi = ccw_angle(ego.p, ob.p);
+      const double dphi = ccw_angle(ego.front, ob_centre);
       in_path = dphi < 0.5 * kPi && std::abs(norm(ob.p) - r_ego) < lateral_gate;
     } else {
-      const Skewed o = to_skewed(ob.p.x, ob.p.y, ob.theta, ego.theta);
-      in_path = o.x >= ego_now.x && std::abs(o.y - ego_now.y) < lateral_gate;
+      in_path = oc.x >= ef.x && std::abs(oc.y - ego_now.y) < lateral_gate;
     }
     if (in_path) {
       // distance from the ego's front to the obstacle's body
       Vec2 corners[4];
       body_corners({ob.p, ob.theta, vp.length, vp.width}, corners);
-      const double v_along = std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
+      const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(point_polygon_distance(ego.front, corners, 4), ConflictKind::Leader, ob.id, v_along);
     }
   }
