@@ -375,18 +375,12 @@ TEST_F(Cli, BadSetOverride) {
 }
 
 TEST_F(Cli, BadSeedOption) {
-  GTEST_SKIP() << "known issue: `lanefree run small.toml --seed -5` runs with the file's seed and exits 0 "
-                  "(main.cpp treats any negative --seed as 'not given'), and `--seed 99999999999999999999` "
-                  "runs with seed 9223372036854775807; expected exit 2 with a message naming --seed";
   write_text(dir_ / "small.toml", small_scenario(geometry_));
   expect_rejected({"run", "small.toml", "--out", "out", "--seed", "-5"}, {"--seed"});
   expect_rejected({"run", "small.toml", "--out", "out", "--seed", "99999999999999999999"}, {"--seed"});
 }
 
 TEST_F(Cli, DirectoryAsScenario) {
-  GTEST_SKIP() << "known issue: `lanefree run <a directory>` reports \"<dir>: key 'geometry.branches': "
-                  "expected at least 1 branch\" (the directory reads as an empty file); expected a "
-                  "'cannot read scenario file' message";
   fs::create_directories(dir_ / "adir.toml");
   expect_rejected({"run", "adir.toml", "--out", "out"}, {"adir.toml", "cannot"});
 }
@@ -580,10 +574,6 @@ TEST_F(Cli, BadInputKeepsPreviousRun) {
 }
 
 TEST_F(Cli, OutWithTrailingSlash) {
-  GTEST_SKIP() << "known issue: `lanefree run small.toml --out run/` exits 1 with \"filesystem error: cannot "
-                  "rename: Invalid argument [run/] [run/.old-PID]\" and leaves an empty run/ (StagedDir "
-                  "takes parent_path() of \"run/\" as \"run\" and stages inside the final directory); "
-                  "expected the same result as --out run";
   write_text(dir_ / "small.toml", small_scenario(geometry_));
   for (int i = 0; i < 2; ++i) {  // fresh, then replacing
     const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run/", "--quiet"});

@@ -409,9 +409,10 @@ TEST(CorridorBoundarySet, EntryBranchZone) {
   ASSERT_EQ(right.count, 2);
   EXPECT_NEAR(right.member[0].clearance({100.0, 5.0}), 13.92 - 0.95 - 5.0, 1e-9);
   EXPECT_NEAR(right.member[1].radius, 83.05, 1e-12);
-  // left: the entry median y = 0 offset to y = 0.95
+  // left: the entry median y = 0 offset to y = 0.95; on a branch it separates the
+  // two directions and binds as firmly as a road edge (decisions.md D7)
   const ConstraintGroup& left = set.groups[1];
-  EXPECT_FALSE(left.hard);
+  EXPECT_TRUE(left.hard);
   EXPECT_EQ(left.count, 1);
   EXPECT_EQ(left.member[0].kind, Constraint::Kind::HalfPlane);
   EXPECT_NEAR(left.member[0].clearance({100.0, 5.0}), 5.0 - 0.95, 1e-9);

@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   std::string scenario_path;
   std::string out_dir;
   std::vector<std::string> sets;
-  std::int64_t seed = -1;
+  std::string seed;
   bool quiet = false;
   bool strict = false;
   bool no_traj = false;
@@ -97,7 +97,15 @@ int main(int argc, char** argv) {
 
   lanefree::ScenarioDef sc;
   try {
-    if (seed >= 0) sets.push_back(fmt::format("simulation.seed={}", seed));
+    // the seed goes through the scenario checks like any --set (a bad one exits 2)
+    if (!seed.empty()) {
+      const bool digits = seed.find_first_not_of("0123456789") == std::string::npos;
+      if (!digits || seed.size() > 19) {
+        std::cerr << "error: --seed: expected an integer in [0, 9223372036854775807], got " << seed << "\n";
+        return kExitBadInput;
+      }
+      sets.push_back("simulation.seed=" + seed);
+    }
     sc = lanefree::load_scenario(scenario_path, sets);
   } catch (const lanefree::ScenarioError& e) {
     std::cerr << "error: " << e.what() << "\n";

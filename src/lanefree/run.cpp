@@ -104,7 +104,7 @@ nlohmann::json corridors_json(const Model& m) {
 // A directory that becomes out_dir only when everything in it is complete.
 class StagedDir {
  public:
-  explicit StagedDir(const fs::path& final_dir) : final_(final_dir) {
+  explicit StagedDir(const fs::path& final_dir) : final_(normalized(final_dir)) {
     const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
     fs::create_directories(parent);
     stage_ = parent / fmt::format(".{}.partial-{}", final_.filename().string(), ::getpid());
@@ -118,6 +118,12 @@ class StagedDir {
   StagedDir(const StagedDir&) = delete;
   StagedDir& operator=(const StagedDir&) = delete;
   const fs::path& path() const { return stage_; }
+  // "run/", "./run" and "run" are the same directory; "." is the current one
+  static fs::path normalized(const fs::path& p) {
+    fs::path n = fs::absolute(p).lexically_normal();
+    if (!n.has_filename()) n = n.parent_path();
+    return n;
+  }
   void commit() {
     const fs::path old = final_.string() + fmt::format(".old-{}", ::getpid());
     std::error_code ec;

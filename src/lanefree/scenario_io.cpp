@@ -962,6 +962,9 @@ ScenarioDef parse_scenario(std::string_view toml_text, const std::string& source
 }
 
 ScenarioDef load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ScenarioError(fmt::format("{}: cannot read scenario file: it is a directory", path));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(fmt::format("{}: cannot open scenario file", path));
   std::ostringstream text;

@@ -1,0 +1,389 @@
+// The longitudinal safety controller (Section V.B, Appendix D): the cross-points
+// (35)-(36) and (46)-(48) on hand-made lines, and safety_limit on hand-made
+// conflicts: stopping short of a stopped obstacle in closed loop, oncoming and
+// same-speed vehicles, the yield rule at a crossing, and the D_th(v) vicinity.
+#include "lanefree/safety.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "lanefree/geometry.hpp"
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+#include "lanefree/vehicle_model.hpp"
+
+namespace lanefree {
+namespace {
+
+constexpr double kOuter = 84.0;  // Etoile R_out
+
+// ---------------------------------------------------------------- (35)-(36)
+
+TEST(SafetyCrossPoint, PerpendicularLines) {
+  Vec2 x;
+  ASSERT_TRUE(skewed_cross_point({0.0, 0.0}, 0.0, {5.0, -3.0}, 0.5 * kPi, x));
+  EXPECT_NEAR(x.x, 5.0, 1e-12);
+  EXPECT_NEAR(x.y, 0.0, 1e-12);
+  // the order of the two motions does not matter
+  ASSERT_TRUE(skewed_cross_point({5.0, -3.0}, 0.5 * kPi, {0.0, 0.0}, 0.0, x));
+  EXPECT_NEAR(x.x, 5.0, 1e-12);
+  EXPECT_NEAR(x.y, 0.0, 1e-12);
+}
+
+TEST(SafetyCrossPoint, FortyFiveDegrees) {
+  // y = 0 and y = x - 2 cross at (2, 0)
+  Vec2 x;
+  ASSERT_TRUE(skewed_cross_point({0.0, 0.0}, 0.0, {0.0, -2.0}, deg2rad(45.0), x));
+  EXPECT_NEAR(x.x, 2.0, 1e-12);
+  EXPECT_NEAR(x.y, 0.0, 1e-12);
+  // y = x (through the origin at 45 deg) and y = -x + 6 (through (6, 0) at 135 deg): (3, 3)
+  ASSERT_TRUE(skewed_cross_point({0.0, 0.0}, deg2rad(45.0), {6.0, 0.0}, deg2rad(135.0), x));
+  EXPECT_NEAR(x.x, 3.0, 1e-12);
+  EXPECT_NEAR(x.y, 3.0, 1e-12);
+}
+
+TEST(SafetyCrossPoint, MatchesPrintedFormulaOnGenericLines) {
+  // (35)-(36) solved for x_c: tan_i (x_c - x_i) + y_i = tan_j (x_c - x_j) + y_j
+  const Vec2 pi{3.0, -1.0}, pj{-2.0, 7.0};
+  const double ti = 0.3, tj = -1.1;
+  Vec2 x;
+  ASSERT_TRUE(skewed_cross_point(pi, ti, pj, tj, x));
+  const double xc = (pj.y - pi.y + std::tan(ti) * pi.x - std::tan(tj) * pj.x) / (std::tan(ti) - std::tan(tj));
+  const double yc = std::tan(ti) * (xc - pi.x) + pi.y;  // (36)
+  EXPECT_NEAR(x.x, xc, 1e-9);
+  EXPECT_NEAR(x.y, yc, 1e-9);
+}
+
+TEST(SafetyCrossPoint, ParallelAndAntiparallelLinesDoNotCross) {
+  Vec2 x{123.0, 456.0};
+  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.0, {0.0, 3.0}, 0.0, x));
+  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.0, {10.0, 3.0}, kPi, x));  // opposite halves of a branch
+  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.7, {1.0, 5.0}, 0.7 + kTwoPi, x));
+  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.5 * kPi, {4.0, 0.0}, 0.5 * kPi, x));  // two vertical lines
+}
+
+TEST(SafetyCrossPoint, VerticalLines) {
+  // x = 3 (vertical, tan undefined in (35)) and y = 1
+  Vec2 x;
+  ASSERT_TRUE(skewed_cross_point({3.0, 0.0}, 0.5 * kPi, {0.0, 1.0}, 0.0, x));
+  EXPECT_NEAR(x.x, 3.0, 1e-12);
+  EXPECT_NEAR(x.y, 1.0, 1e-12);
+  // a downward vertical x = -2 and y = x + 1 (45 deg): (-2, -1)
+  ASSERT_TRUE(skewed_cross_point({-2.0, 10.0}, -0.5 * kPi, {0.0, 1.0}, deg2rad(45.0), x));
+  EXPECT_NEAR(x.x, -2.0, 1e-12);
+  EXPECT_NEAR(x.y, -1.0, 1e-12);
+}
+
+// ---------------------------------------------------------------- (46)-(48)
+
+TEST(SafetyCircleLine, LineThroughCentreGivesTwoRootsAtRadius) {
+  Vec2 out[2];
+  ASSERT_EQ(circle_line_crossings(10.0, {-20.0, 0.0}, 0.0, out), 2);
+  EXPECT_NEAR(out[0].x, -10.0, 1e-12);
+  EXPECT_NEAR(out[0].y, 0.0, 1e-12);
+  EXPECT_NEAR(out[1].x, 10.0, 1e-12);
+  EXPECT_NEAR(out[1].y, 0.0, 1e-12);
+  // the same at 30 deg: roots at -r u and +r u, nearest along the line first
+  const Vec2 u = unit(deg2rad(30.0));
+  ASSERT_EQ(circle_line_crossings(70.0, -100.0 * u, deg2rad(30.0), out), 2);
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(norm(out[k]), 70.0, 1e-9);
+  EXPECT_NEAR(out[0].x, -70.0 * u.x, 1e-9);
+  EXPECT_NEAR(out[0].y, -70.0 * u.y, 1e-9);
+  EXPECT_NEAR(out[1].x, 70.0 * u.x, 1e-9);
+  EXPECT_NEAR(out[1].y, 70.0 * u.y, 1e-9);
+}
+
+TEST(SafetyCircleLine, TangentLineGivesOneRoot) {
+  Vec2 out[2];
+  ASSERT_EQ(circle_line_crossings(10.0, {-20.0, 10.0}, 0.0, out), 1);
+  EXPECT_NEAR(out[0].x, 0.0, 1e-12);
+  EXPECT_NEAR(out[0].y, 10.0, 1e-12);
+  // vertical tangent x = -5 to r = 5
+  ASSERT_EQ(circle_line_crossings(5.0, {-5.0, -8.0}, 0.5 * kPi, out), 1);
+  EXPECT_NEAR(out[0].x, -5.0, 1e-12);
+  EXPECT_NEAR(out[0].y, 0.0, 1e-12);
+}
+
+TEST(SafetyCircleLine, LineMissingTheCircleGivesNone) {
+  Vec2 out[2];
+  EXPECT_EQ(circle_line_crossings(10.0, {-20.0, 10.5}, 0.0, out), 0);
+  EXPECT_EQ(circle_line_crossings(46.0, {0.0, 50.0}, deg2rad(5.0), out), 0);  // y = 50 + x tan 5deg misses r = 46
+}
+
+TEST(SafetyCircleLine, RootsMatchPrintedQuadratic) {
+  // (47) with r_i = 70, the line through (x_j, y_j) = (90, 10) at theta_d,j = 160 deg
+  const double r = 70.0, xj = 90.0, yj = 10.0, th = deg2rad(160.0);
+  Vec2 out[2];
+  ASSERT_EQ(circle_line_crossings(r, {xj, yj}, th, out), 2);
+  // the paper's (47) is printed for a line through the origin offset by y_j with
+  // slope tan; written out in full, |(x, tan (x - x_j) + y_j)| = r gives
+  const double t = std::tan(th);
+  const double a = 1.0 + t * t;
+  const double b = 2.0 * t * (yj - t * xj);
+  const double c = (yj - t * xj) * (yj - t * xj) - r * r;
+  const double disc = b * b - 4.0 * a * c;
+  ASSERT_GT(disc, 0.0);
+  const double x1 = (-b - std::sqrt(disc)) / (2.0 * a);
+  const double x2 = (-b + std::sqrt(disc)) / (2.0 * a);
+  std::vector<double> xs{out[0].x, out[1].x};
+  std::sort(xs.begin(), xs.end());
+  EXPECT_NEAR(xs[0], std::min(x1, x2), 1e-9);
+  EXPECT_NEAR(xs[1], std::max(x1, x2), 1e-9);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_NEAR(norm(out[k]), r, 1e-9);
+    EXPECT_NEAR(out[k].y, t * (out[k].x - xj) + yj, 1e-9);  // on the line (46)
+  }
+  // the one the line reaches first comes first
+  EXPECT_LT(dot(out[0] - Vec2{xj, yj}, unit(th)), dot(out[1] - Vec2{xj, yj}, unit(th)));
+}
+
+// ---------------------------------------------------------------- safety_limit
+
+MotionObs straight_obs(int id, Vec2 p, double theta, double v, bool entering = false) {
+  MotionObs m;
+  m.id = id;
+  m.p = p;
+  m.front = p + VehicleParams{}.length * unit(theta);
+  m.theta = theta;
+  m.theta_d = theta;
+  m.v = v;
+  m.circular = false;
+  m.entering = entering;
+  return m;
+}
+
+// a vehicle on the circle of its rear axle, heading along the tangent
+MotionObs circular_obs(int id, double r, double phi, double v, bool entering = false) {
+  MotionObs m = straight_obs(id, r * unit(phi), phi + 0.5 * kPi, v, entering);
+  m.circular = true;
+  return m;
+}
+
+SafetyResult limit(const MotionObs& ego, const std::vector<MotionObs>& obs, bool ring, bool rotating_priority = true) {
+  return safety_limit(ego, obs, SafetyParams{}, VehicleParams{}, ring, kOuter, rotating_priority);
+}
+
+double gap_to_body(const MotionObs& ego, const MotionObs& ob) {
+  const VehicleParams vp;
+  Vec2 c[4];
+  body_corners({ob.p, ob.theta, vp.length, vp.width}, c);
+  return point_polygon_distance(ego.front, c, 4);
+}
+
+struct StopRun {
+  double final_gap = 0.0;
+  double min_gap = 1e9;
+  double final_v = -1.0;
+  double min_F_s = 1e9;
+  double max_v = 0.0;
+};
+
+// closed loop: F = clamp(min(F_s, F_max), F_min, F_max) from v* = 12, (8) with dt 0.1
+StopRun stop_before(const MotionObs& obstacle, VehicleState s, bool circular, double seconds) {
+  const VehicleParams vp;
+  const double dt = 0.1;
+  const double delta = circular ? std::atan(vp.length / norm(Vec2{s.x, s.y})) : 0.0;
+  StopRun run;
+  const std::vector<MotionObs> obs{obstacle};
+  for (int k = 0; k < static_cast<int>(std::lround(seconds / dt)); ++k) {
+    MotionObs ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
+    if (circular) {
+      ego.theta_d = std::atan2(s.y, s.x) + 0.5 * kPi;
+      ego.circular = true;
+    }
+    const SafetyResult r = limit(ego, obs, circular);
+    run.min_F_s = std::min(run.min_F_s, r.F_s);
+    const double F = std::clamp(std::min(r.F_s, vp.F_max), vp.F_min, vp.F_max);
+    s = step_exact(s, {F, delta}, vp.length, dt);
+    run.max_v = std::max(run.max_v, s.v);
+    ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
+    run.min_gap = std::min(run.min_gap, gap_to_body(ego, obstacle));
+  }
+  const MotionObs ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
+  run.final_gap = gap_to_body(ego, obstacle);
+  run.final_v = s.v;
+  return run;
+}
+
+TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDs) {
+  const SafetyParams sp;
+  // obstacle's rear edge 100 m ahead of the ego's front
+  const MotionObs obstacle = straight_obs(7, {4.2 + 100.0, 0.0}, 0.0, 0.0);
+  {
+    const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 12.0);
+    const SafetyResult r = limit(ego, {obstacle}, false);
+    EXPECT_EQ(r.kind, ConflictKind::Leader);
+    EXPECT_EQ(r.obstacle, 7);
+    EXPECT_NEAR(r.D_o, 100.0, 1e-9);
+    EXPECT_NEAR(r.F_s, 20.0 * (100.0 - 7.0) - 9.0 * 12.0, 1e-9);  // (38) with K_s = [20, 9]
+    // closer: the stopping term -v^2 / (2 (D_o - D_s)) takes over once it is below F_min / 2
+    const MotionObs near = straight_obs(0, {104.2 - 4.2 - 20.0, 0.0}, 0.0, 12.0);  // D_o = 20
+    const SafetyResult rn = limit(near, {obstacle}, false);
+    EXPECT_NEAR(rn.D_o, 20.0, 1e-9);
+    EXPECT_NEAR(rn.F_s, -144.0 / (2.0 * 13.0), 1e-9);
+    EXPECT_LT(rn.F_s, 0.0);
+  }
+  const StopRun run = stop_before(obstacle, {0.0, 0.0, 0.0, 12.0}, false, 60.0);
+  EXPECT_GE(run.min_F_s, -1e9);
+  EXPECT_LT(run.min_F_s, 0.0);
+  EXPECT_GE(run.final_gap, sp.D_s - 0.05) << "stopped " << run.final_gap << " m from the obstacle";
+  EXPECT_GE(run.min_gap, sp.D_s - 0.05);
+  EXPECT_LE(run.final_gap, sp.D_s + 0.5) << "stops near D_s, not far away";
+  EXPECT_EQ(run.final_v, 0.0);
+}
+
+TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDs) {
+  const SafetyParams sp;
+  const double r = 70.0;
+  // obstacle's rear axle on the same circle, 104.2 m of arc ahead of the ego's rear axle
+  const MotionObs obstacle = circular_obs(7, r, 104.2 / r, 0.0);
+  const StopRun run = stop_before(obstacle, {r, 0.0, 0.5 * kPi, 12.0}, true, 60.0);
+  EXPECT_LT(run.min_F_s, 0.0);
+  EXPECT_GE(run.final_gap, sp.D_s - 0.05) << "stopped " << run.final_gap << " m from the obstacle";
+  EXPECT_GE(run.min_gap, sp.D_s - 0.05);
+  EXPECT_LE(run.final_gap, sp.D_s + 0.5);
+  EXPECT_EQ(run.final_v, 0.0);
+}
+
+TEST(SafetyLimit, OncomingVehicleInTheOtherHalfDoesNotBrake) {
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 12.0, true);
+  for (double side : {3.0, -3.0}) {
+    const MotionObs oncoming = straight_obs(1, {30.0, side}, kPi, 12.0);
+    const SafetyResult r = limit(ego, {oncoming}, false);
+    EXPECT_EQ(r.kind, ConflictKind::None) << "side " << side;
+    EXPECT_GE(r.F_s, 1e8) << "side " << side;
+  }
+}
+
+TEST(SafetyLimit, OncomingVehicleInTheEgosLaneBrakes) {
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 12.0, true);
+  const MotionObs oncoming = straight_obs(1, {30.0, 0.5}, kPi, 0.0);
+  const SafetyResult r = limit(ego, {oncoming}, false);
+  EXPECT_EQ(r.kind, ConflictKind::Leader);
+  EXPECT_EQ(r.obstacle, 1);
+  // its front (x = 25.8) faces the ego's front (x = 4.2)
+  EXPECT_NEAR(r.D_o, 30.0 - 4.2 - 4.2, 1e-9);
+  EXPECT_NEAR(r.F_s, -144.0 / (2.0 * (21.6 - 7.0)), 1e-9);  // no speed of its own counted
+  EXPECT_LT(r.F_s, 0.0);
+  // moving towards the ego it brakes the ego just the same (an oncoming body is a stopped target)
+  const SafetyResult rm = limit(ego, {straight_obs(1, {30.0, 0.5}, kPi, 10.0)}, false);
+  EXPECT_NEAR(rm.F_s, r.F_s, 1e-12);
+}
+
+TEST(SafetyLimit, LeaderAtTheEgosSpeedDoesNotBrakeHard) {
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 12.0);
+  const MotionObs leader = straight_obs(1, {4.2 + 30.0, 0.0}, 0.0, 12.0);
+  const SafetyResult r = limit(ego, {leader}, false);
+  EXPECT_EQ(r.kind, ConflictKind::Leader);
+  EXPECT_NEAR(r.D_o, 30.0, 1e-9);
+  EXPECT_GT(r.F_s, -0.5);
+  EXPECT_NEAR(r.F_s, 20.0 * (30.0 - 7.0) - 9.0 * 12.0, 1e-9);
+  // the same on the ring: a circular leader 30 m of arc ahead at the same speed
+  const MotionObs ego_c = circular_obs(0, 65.0, 0.0, 12.0);
+  const MotionObs leader_c = circular_obs(1, 65.0, (30.0 + 4.2) / 65.0, 12.0);
+  const SafetyResult rc = limit(ego_c, {leader_c}, true);
+  EXPECT_EQ(rc.kind, ConflictKind::Leader);
+  EXPECT_GT(rc.F_s, -0.5);
+}
+
+// ---- the yield rule at a crossing between a straight entering motion and a
+// circular rotating one: entering vehicle on branch 0 (axis at 0 deg) heading
+// inbound along y = 3, rotating vehicle on the circle of radius 70 at -20 deg.
+struct Crossing {
+  MotionObs entering = straight_obs(1, {95.0, 3.0}, kPi, 10.0, true);
+  MotionObs rotating = circular_obs(2, 70.0, deg2rad(-20.0), 10.0, false);
+  // where the entering line meets the circle of the rotating front
+  Vec2 point() const {
+    const double rf = norm(rotating.front);
+    return {std::sqrt(rf * rf - 9.0), 3.0};
+  }
+};
+
+TEST(SafetyLimit, EnteringVehicleYieldsToRotatingWithRotatingPriority) {
+  const Crossing c;
+  const SafetyResult r = limit(c.entering, {c.rotating}, false, true);
+  EXPECT_EQ(r.kind, ConflictKind::CrossPoint);
+  EXPECT_EQ(r.obstacle, 2);
+  const double d = norm(c.point() - c.entering.front);
+  EXPECT_NEAR(r.D_o, d, 1e-9);
+  EXPECT_NEAR(d, 90.8 - std::sqrt(70.0 * 70.0 + 4.2 * 4.2 - 9.0), 1e-9);
+  // (38) is 20 (D_o - 7) - 90 > 0; the stopping term -v^2/(2 (D_o - D_s)) binds
+  EXPECT_NEAR(r.F_s, -100.0 / (2.0 * (d - 7.0)), 1e-9);
+  EXPECT_LT(r.F_s, 0.0);
+  // the rotating one does not yield
+  const SafetyResult rr = limit(c.rotating, {c.entering}, true, true);
+  EXPECT_EQ(rr.kind, ConflictKind::None);
+  EXPECT_GE(rr.F_s, 1e8);
+}
+
+TEST(SafetyLimit, RotatingVehicleYieldsToEnteringWithEnteringPriority) {
+  const Crossing c;
+  const SafetyResult r = limit(c.entering, {c.rotating}, false, false);
+  EXPECT_EQ(r.kind, ConflictKind::None);
+  EXPECT_GE(r.F_s, 1e8);
+  const SafetyResult rr = limit(c.rotating, {c.entering}, true, false);
+  EXPECT_EQ(rr.kind, ConflictKind::CrossPoint);
+  EXPECT_EQ(rr.obstacle, 1);
+  EXPECT_NEAR(rr.D_o, norm(c.point() - c.rotating.front), 1e-9);
+  EXPECT_LT(rr.F_s, 1e8);
+}
+
+TEST(SafetyLimit, BetweenTwoRotatingVehiclesTheLaterOneYields) {
+  // two skewed (non-circular) rotating motions crossing at (20, 0)
+  MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 10.0);                 // front 15.8 m from the crossing
+  MotionObs b = straight_obs(2, {20.0, -15.0}, 0.5 * kPi, 10.0);        // front 10.8 m from it
+  for (bool prio : {true, false}) {
+    // same speed: a arrives later and yields, b does not
+    SafetyResult ra = limit(a, {b}, true, prio);
+    EXPECT_EQ(ra.kind, ConflictKind::CrossPoint);
+    EXPECT_EQ(ra.obstacle, 2);
+    EXPECT_NEAR(ra.D_o, 15.8, 1e-9);
+    EXPECT_NEAR(ra.F_s, -100.0 / (2.0 * 8.8), 1e-9);
+    EXPECT_EQ(limit(b, {a}, true, prio).kind, ConflictKind::None);
+    // a twice as fast arrives first (0.79 s against 1.08 s): now b yields
+    a.v = 20.0;
+    b.v = 10.0;
+    EXPECT_EQ(limit(a, {b}, true, prio).kind, ConflictKind::None);
+    const SafetyResult rb = limit(b, {a}, true, prio);
+    EXPECT_EQ(rb.kind, ConflictKind::CrossPoint);
+    EXPECT_EQ(rb.obstacle, 1);
+    EXPECT_NEAR(rb.D_o, 10.8, 1e-9);
+    a.v = 10.0;
+  }
+  // a crossing behind one of them is no conflict
+  const MotionObs past = straight_obs(3, {20.0, 5.0}, 0.5 * kPi, 10.0);  // already beyond y = 0
+  EXPECT_EQ(limit(a, {past}, true).kind, ConflictKind::None);
+}
+
+TEST(SafetyLimit, ObstaclesBeyondTheVicinityAreIgnored) {
+  const SafetyParams sp;
+  // straight: D_th(10) = 10 + 8 * 10 = 90 m between rear axles
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 10.0);
+  EXPECT_EQ(limit(ego, {straight_obs(1, {90.5, 0.0}, 0.0, 0.0)}, false).kind, ConflictKind::None);
+  EXPECT_EQ(limit(ego, {straight_obs(1, {89.5, 0.0}, 0.0, 0.0)}, false).kind, ConflictKind::Leader);
+  // ring: D_th(10) = 5 + 6 * 10 = 65 m
+  EXPECT_EQ(limit(ego, {straight_obs(1, {65.5, 0.0}, 0.0, 0.0)}, true).kind, ConflictKind::None);
+  EXPECT_EQ(limit(ego, {straight_obs(1, {64.5, 0.0}, 0.0, 0.0)}, true).kind, ConflictKind::Leader);
+  // the threshold grows with the ego's speed: at 15 m/s the 90.5 m obstacle is seen (130 m)
+  EXPECT_EQ(limit(straight_obs(0, {0.0, 0.0}, 0.0, 15.0), {straight_obs(1, {90.5, 0.0}, 0.0, 0.0)}, false).kind,
+            ConflictKind::Leader);
+  EXPECT_DOUBLE_EQ(sp.D0_straight + sp.D1_straight * 10.0, 90.0);
+  // a crossing vehicle beyond the vicinity: no cross-point either
+  const MotionObs crossing_far = straight_obs(2, {60.0, -80.0}, 0.5 * kPi, 10.0);  // 100 m away
+  EXPECT_EQ(limit(ego, {crossing_far}, false).kind, ConflictKind::None);
+  const MotionObs crossing_near = straight_obs(2, {60.0, -40.0}, 0.5 * kPi, 10.0);  // 72 m away, arrives first
+  EXPECT_EQ(limit(ego, {crossing_near}, false).kind, ConflictKind::CrossPoint);
+}
+
+TEST(SafetyLimit, NoObstaclesNoLimit) {
+  const SafetyResult r = limit(straight_obs(0, {0.0, 0.0}, 0.0, 12.0), {}, false);
+  EXPECT_EQ(r.kind, ConflictKind::None);
+  EXPECT_EQ(r.obstacle, -1);
+  EXPECT_GE(r.F_s, 1e8);
+}
+
+}  // namespace
+}  // namespace lanefree
