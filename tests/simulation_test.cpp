@@ -1,0 +1,182 @@
+// The simulation as a whole, in-process: the FIFO release queue when the
+// release spot is taken, bit-for-bit determinism, and the 20-vehicle Etoile run
+// (scenarios/etoile-20.toml) against the audit.
+#include "lanefree/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
+#include "lanefree/scenario_io.hpp"
+
+namespace lanefree {
+namespace {
+
+ScenarioDef etoile() { return load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml"); }
+
+VehicleDemand demand(double t, int o, int d, std::optional<double> lateral = std::nullopt) {
+  VehicleDemand v;
+  v.release_time = t;
+  v.origin = o;
+  v.destination = d;
+  v.lateral = lateral;
+  return v;
+}
+
+struct Outcome {
+  std::vector<Trip> trips;
+  Audit audit;
+  double t_end = 0.0;
+  std::vector<Row> rows;  // every row of every step, in order
+  std::size_t steps = 0;
+};
+
+Outcome run(const ScenarioDef& sc, bool keep_rows = false) {
+  Simulation sim(std::make_shared<const Model>(sc));
+  Outcome out;
+  std::vector<Row> rows;
+  while (!sim.finished()) {
+    sim.step(rows);
+    ++out.steps;
+    if (keep_rows) out.rows.insert(out.rows.end(), rows.begin(), rows.end());
+  }
+  sim.finalize();
+  out.trips = sim.trips();
+  out.audit = sim.audit();
+  out.t_end = sim.time();
+  return out;
+}
+
+TEST(SimulationQueue, BlockedReleaseSpotQueuesInFifoOrder) {
+  ScenarioDef sc = etoile();
+  sc.name = "queue";
+  sc.params.simulation.duration = 200.0;
+  // three vehicles due at once at the same spot of the Champs-Elysees entry half
+  for (int k = 0; k < 3; ++k) sc.demand.vehicles.push_back(demand(0.0, 0, 3, 7.0));
+  const Outcome o = run(sc);
+  ASSERT_EQ(o.trips.size(), 3U);
+  for (int k = 0; k < 3; ++k) {
+    const Trip& t = o.trips[static_cast<size_t>(k)];
+    SCOPED_TRACE("trip " + std::to_string(k));
+    EXPECT_TRUE(t.released);
+    EXPECT_EQ(t.lateral, 7.0);
+    EXPECT_EQ(t.exit_branch, 3) << "exits at its destination";
+    EXPECT_TRUE(std::isfinite(t.exit_time));
+    EXPECT_EQ(t.offroad_steps, 0);
+  }
+  EXPECT_EQ(o.trips[0].entered_time, 0.0);
+  EXPECT_GT(o.trips[1].entered_time, o.trips[0].entered_time) << "FIFO: second after first";
+  EXPECT_GT(o.trips[2].entered_time, o.trips[1].entered_time) << "FIFO: third after second";
+  EXPECT_GT(o.trips[1].queued, 0.0);
+  EXPECT_GT(o.trips[2].queued, o.trips[1].queued);
+  EXPECT_EQ(o.trips[0].queued, 0.0);
+  // the second waits at least until the first has driven its length plus the clear distance
+  EXPECT_GE(o.trips[1].entered_time, (4.2 + 3.0) / 12.6);
+  ASSERT_EQ(o.audit.max_queue.size(), 12U);
+  EXPECT_GE(o.audit.max_queue[0], 2);
+  for (size_t k = 1; k < 12; ++k) EXPECT_EQ(o.audit.max_queue[k], 0) << k;
+  EXPECT_GT(o.audit.queue_vehicle_seconds, 0.0);
+  EXPECT_EQ(o.audit.not_released, 0);
+  EXPECT_EQ(o.audit.unfinished, 0);
+  EXPECT_EQ(o.audit.wrong_exits, 0);
+  EXPECT_EQ(o.audit.collision_events, 0);
+  EXPECT_EQ(o.audit.collision_steps, 0);
+  EXPECT_EQ(o.audit.offroad_steps, 0);
+  EXPECT_LT(o.t_end, 200.0) << "finished before the duration";
+  // first out first (same OD, same lateral position)
+  EXPECT_LT(o.trips[0].exit_time, o.trips[1].exit_time);
+  EXPECT_LT(o.trips[1].exit_time, o.trips[2].exit_time);
+}
+
+std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+
+std::size_t state_hash(const std::vector<Row>& rows) {
+  std::size_t h = 0;
+  auto mix = [&h](std::uint64_t v) { h ^= std::hash<std::uint64_t>{}(v) + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2); };
+  for (const Row& r : rows) {
+    mix(static_cast<std::uint64_t>(r.id));
+    mix(bits(r.x));
+    mix(bits(r.y));
+    mix(bits(r.theta));
+    mix(bits(r.v));
+    mix(bits(r.F));
+    mix(bits(r.delta));
+  }
+  return h;
+}
+
+TEST(SimulationDeterminism, TwoRunsAreBitIdentical) {
+  ScenarioDef sc = etoile();
+  sc.name = "determinism";
+  sc.params.simulation.duration = 40.0;
+  // random lateral positions (seeded) and conflicting ODs
+  sc.demand.vehicles = {demand(0.0, 0, 6), demand(0.0, 6, 0), demand(0.5, 3, 9), demand(1.0, 9, 3),
+                        demand(1.5, 1, 4), demand(2.0, 0, 2)};
+  const Outcome a = run(sc, true);
+  const Outcome b = run(sc, true);
+  ASSERT_GT(a.rows.size(), 1000U);
+  ASSERT_EQ(a.steps, b.steps);
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  for (size_t k = 0; k < a.rows.size(); ++k) {
+    const Row& p = a.rows[k];
+    const Row& q = b.rows[k];
+    ASSERT_EQ(p.id, q.id) << "row " << k;
+    ASSERT_EQ(bits(p.x), bits(q.x)) << "row " << k;
+    ASSERT_EQ(bits(p.y), bits(q.y)) << "row " << k;
+    ASSERT_EQ(bits(p.theta), bits(q.theta)) << "row " << k;
+    ASSERT_EQ(bits(p.v), bits(q.v)) << "row " << k;
+    ASSERT_EQ(bits(p.F), bits(q.F)) << "row " << k;
+    ASSERT_EQ(bits(p.delta), bits(q.delta)) << "row " << k;
+    ASSERT_EQ(p.phase, q.phase) << "row " << k;
+  }
+  EXPECT_EQ(state_hash(a.rows), state_hash(b.rows));
+  for (size_t k = 0; k < a.trips.size(); ++k) {
+    EXPECT_EQ(bits(a.trips[k].lateral), bits(b.trips[k].lateral));
+    EXPECT_EQ(bits(a.trips[k].alpha), bits(b.trips[k].alpha));
+    EXPECT_EQ(bits(a.trips[k].distance), bits(b.trips[k].distance));
+  }
+  // a different seed draws different lateral positions, so the runs differ
+  ScenarioDef sc2 = sc;
+  sc2.params.simulation.seed = 2;
+  const Outcome c = run(sc2, true);
+  EXPECT_NE(bits(c.trips[0].lateral), bits(a.trips[0].lateral));
+  EXPECT_NE(state_hash(c.rows), state_hash(a.rows));
+}
+
+TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {
+  const ScenarioDef sc = load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-20.toml");
+  ASSERT_EQ(sc.demand.vehicles.size(), 20U);
+  const Outcome o = run(sc);
+  const Audit& a = o.audit;
+  int exited_right = 0;
+  std::ostringstream wrong;
+  for (const Trip& t : o.trips) {
+    if (t.exit_branch == t.destination) {
+      ++exited_right;
+    } else {
+      wrong << " trip " << t.id << " (" << t.origin << "->" << t.destination << ") exit " << t.exit_branch << ";";
+    }
+  }
+  EXPECT_EQ(a.not_released, 0);
+  EXPECT_EQ(a.unfinished, 0);
+  EXPECT_EQ(a.wrong_exits, 0);
+  EXPECT_EQ(exited_right, 20) << wrong.str();
+  EXPECT_EQ(a.collision_events, 0) << "max overlap " << a.max_overlap_depth << " m, first at step "
+                                    << a.first_collision_step;
+  EXPECT_EQ(a.offroad_steps, 0) << "max depth " << a.max_offroad_depth << " m";
+  EXPECT_GT(a.max_speed, sc.params.speed.v_star) << "nudged above v*";
+  EXPECT_LT(a.max_speed, sc.params.vehicle.v_max);
+  EXPECT_EQ(a.numerical_issues, 0);
+}
+
+}  // namespace
+}  // namespace lanefree
