@@ -2,6 +2,7 @@
 // pair and the elliptic distance (45) / (15) of the circular NLFC's aura.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -173,6 +174,33 @@ TEST(Aura, NeverShorterThanEuclidean) {
     }
   }
   EXPECT_GT(transformed, 2000);
+}
+
+TEST(Aura, NeverShorterThanEuclideanWhenNearlyRadiallyAligned) {
+  // two vehicles at almost the same polar angle: the lines of (42) are almost
+  // parallel and the centre is very far away (r' up to 1e9 m)
+  const Vec2 ego{60.0, 0.0};
+  for (double dphi : {1e-3, 1e-4, 1e-5}) {
+    for (double s_d : {0.2, -0.2}) {
+      const Vec2 other = 70.0 * unit(dphi);
+      const AuraPolar a = aura_coordinates(ego, other, s_d);
+      EXPECT_GE(aura_distance(a, 1.0), norm(ego - other) * (1.0 - 1e-9)) << dphi << " " << s_d;
+      EXPECT_GE(aura_distance(a, 3.0), norm(ego - other)) << dphi << " " << s_d;
+    }
+  }
+  // closer to alignment the transformed distance must stay continuous (p = 3: 17.0910 m at 1e-5)
+  const double ref = aura_distance(aura_coordinates(ego, 70.0 * unit(1e-5), -0.2), 3.0);
+  EXPECT_NEAR(ref, 17.0910, 1e-3);
+  double worst_p1 = 1e9, worst_p3_jump = 0.0;
+  for (double dphi : {1e-6, 1e-7, 1e-8, 2e-9, 1.2e-9}) {
+    const Vec2 other = 70.0 * unit(dphi);
+    const AuraPolar a = aura_coordinates(ego, other, -0.2);
+    const double r1 = aura_distance(a, 1.0) / norm(ego - other);
+    worst_p1 = std::min(worst_p1, r1);
+    worst_p3_jump = std::max(worst_p3_jump, std::abs(aura_distance(a, 3.0) - ref));
+  }
+  EXPECT_GE(worst_p1, 1.0 - 1e-9);
+  EXPECT_LE(worst_p3_jump, 1e-3);
 }
 
 }  // namespace

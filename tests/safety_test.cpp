@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "lanefree/geometry.hpp"
@@ -175,10 +177,12 @@ double gap_to_body(const MotionObs& ego, const MotionObs& ob) {
 
 struct StopRun {
   double final_gap = 0.0;
-  double min_gap = 1e9;
   double final_v = -1.0;
+  double min_gap = 1e9;       // over the whole run
+  double first_stop_gap = -1; // gap when v first reaches 0 (-1: never)
+  double lost_gap = -1;       // gap when the obstacle first dropped out of the vicinity after being seen
+  double lost_v = -1;
   double min_F_s = 1e9;
-  double max_v = 0.0;
 };
 
 // closed loop: F = clamp(min(F_s, F_max), F_min, F_max) from v* = 12, (8) with dt 0.1
@@ -188,6 +192,7 @@ StopRun stop_before(const MotionObs& obstacle, VehicleState s, bool circular, do
   const double delta = circular ? std::atan(vp.length / norm(Vec2{s.x, s.y})) : 0.0;
   StopRun run;
   const std::vector<MotionObs> obs{obstacle};
+  bool seen = false;
   for (int k = 0; k < static_cast<int>(std::lround(seconds / dt)); ++k) {
     MotionObs ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
     if (circular) {
@@ -195,17 +200,30 @@ StopRun stop_before(const MotionObs& obstacle, VehicleState s, bool circular, do
       ego.circular = true;
     }
     const SafetyResult r = limit(ego, obs, circular);
+    if (r.kind != ConflictKind::None) seen = true;
+    if (seen && r.kind == ConflictKind::None && run.lost_gap < 0.0) {
+      run.lost_gap = gap_to_body(ego, obstacle);
+      run.lost_v = s.v;
+    }
     run.min_F_s = std::min(run.min_F_s, r.F_s);
     const double F = std::clamp(std::min(r.F_s, vp.F_max), vp.F_min, vp.F_max);
     s = step_exact(s, {F, delta}, vp.length, dt);
-    run.max_v = std::max(run.max_v, s.v);
     ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
     run.min_gap = std::min(run.min_gap, gap_to_body(ego, obstacle));
+    if (s.v == 0.0 && run.first_stop_gap < 0.0) run.first_stop_gap = gap_to_body(ego, obstacle);
   }
   const MotionObs ego = straight_obs(0, {s.x, s.y}, s.theta, s.v);
   run.final_gap = gap_to_body(ego, obstacle);
   run.final_v = s.v;
   return run;
+}
+
+std::string describe(const StopRun& r) {
+  std::ostringstream o;
+  o << "final gap " << r.final_gap << " m, final v " << r.final_v << " m/s, min gap " << r.min_gap
+    << " m, first stop at gap " << r.first_stop_gap << " m, obstacle lost from the vicinity at gap " << r.lost_gap
+    << " m, v " << r.lost_v << " m/s";
+  return o.str();
 }
 
 TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDs) {
@@ -227,12 +245,15 @@ TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDs) {
     EXPECT_LT(rn.F_s, 0.0);
   }
   const StopRun run = stop_before(obstacle, {0.0, 0.0, 0.0, 12.0}, false, 60.0);
-  EXPECT_GE(run.min_F_s, -1e9);
+  SCOPED_TRACE(describe(run));
   EXPECT_LT(run.min_F_s, 0.0);
-  EXPECT_GE(run.final_gap, sp.D_s - 0.05) << "stopped " << run.final_gap << " m from the obstacle";
+  // the approach itself: the first stop is at D_s
+  EXPECT_GE(run.first_stop_gap, sp.D_s - 0.05);
+  EXPECT_LE(run.first_stop_gap, sp.D_s + 0.5);
+  EXPECT_GE(run.final_gap, sp.D_s - 0.05);
   EXPECT_GE(run.min_gap, sp.D_s - 0.05);
   EXPECT_LE(run.final_gap, sp.D_s + 0.5) << "stops near D_s, not far away";
-  EXPECT_EQ(run.final_v, 0.0);
+  EXPECT_LT(run.final_v, 1e-6) << "at rest";
 }
 
 TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDs) {
@@ -241,11 +262,27 @@ TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDs) {
   // obstacle's rear axle on the same circle, 104.2 m of arc ahead of the ego's rear axle
   const MotionObs obstacle = circular_obs(7, r, 104.2 / r, 0.0);
   const StopRun run = stop_before(obstacle, {r, 0.0, 0.5 * kPi, 12.0}, true, 60.0);
+  SCOPED_TRACE(describe(run));
   EXPECT_LT(run.min_F_s, 0.0);
-  EXPECT_GE(run.final_gap, sp.D_s - 0.05) << "stopped " << run.final_gap << " m from the obstacle";
+  EXPECT_GE(run.min_gap, 0.0) << "never touches it";
+  EXPECT_GE(run.final_gap, sp.D_s - 0.05);
   EXPECT_GE(run.min_gap, sp.D_s - 0.05);
   EXPECT_LE(run.final_gap, sp.D_s + 0.5);
-  EXPECT_EQ(run.final_v, 0.0);
+  EXPECT_LT(run.final_v, 1e-6) << "at rest";
+}
+
+// an ego standing D_s behind a stopped leader must still be held (F_s <= 0), not
+// released: the vicinity is never shorter than D_s + 2 sigma + 2 m
+TEST(SafetyLimit, StandingEgoAtSafetyDistanceIsHeld) {
+  const SafetyParams sp;
+  for (bool ring : {false, true}) {
+    SCOPED_TRACE(ring ? "ring thresholds" : "straight thresholds");
+    const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 0.0);
+    const MotionObs leader = straight_obs(1, {4.2 + sp.D_s, 0.0}, 0.0, 0.0);  // rear axles 11.2 m apart
+    const SafetyResult r = limit(ego, {leader}, ring);
+    EXPECT_EQ(r.kind, ConflictKind::Leader);
+    EXPECT_LE(r.F_s, 1e-9);
+  }
 }
 
 TEST(SafetyLimit, OncomingVehicleInTheOtherHalfDoesNotBrake) {

@@ -67,7 +67,9 @@ AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
 double aura_distance(const AuraPolar& a, double p) {
   // (45)
   const double dr = a.ri - a.rj;
-  return std::sqrt(p * dr * dr + 2.0 * a.ri * a.rj * (1.0 - std::cos(wrap_pi(a.phii - a.phij))));
+  // 2 r r' (1 - cos) written as 4 r r' sin^2(dphi/2): no cancellation for a far centre
+  const double h = std::sin(0.5 * wrap_pi(a.phii - a.phij));
+  return std::sqrt(p * dr * dr + 4.0 * a.ri * a.rj * h * h);
 }
 
 NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
@@ -130,7 +132,8 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
     if (d < 1e-9) continue;
     const double vd = nb.weight * potential_derivative(d, gamma1, g.gamma2, p.gamma3);
     phi_sum += ap.ri * vd * ap.rj * std::sin(dphi) / d;
-    lambda_int -= (p.p * dr + ap.rj * (1.0 - std::cos(dphi))) * vd / d;
+    const double half = std::sin(0.5 * dphi);
+    lambda_int -= (p.p * dr + 2.0 * ap.rj * half * half) * vd / d;
     const double sj = wrap_pi(nb.theta - (std::atan2(nb.yf, nb.xf) + 0.5 * kPi));
     M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - std::sin(me.s));
   }

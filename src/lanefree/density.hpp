@@ -34,7 +34,7 @@ double adaptive_speed_ring(double v_star, double r, double rho, double rho_max, 
 // (20) the entering vehicles' extra term v* (1 - rho_sec / rho_max)
 double sector_speed(double v_star, double rho_sec, double rho_max, const DensityParams& dp);
 
-// The ring sector ahead of entrance k used for rho_sec (decisions.md D17).
+// The ring sector ahead of entrance k used for rho_sec (decisions.md D11).
 struct Sector {
   double from = 0.0;  // rad, polar angle where the sector starts (clockwise end)
   double span = 0.0;  // rad, counter-clockwise extent

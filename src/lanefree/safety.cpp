@@ -60,7 +60,10 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   SafetyResult res;
   const double D0 = ring ? sp.D0_circular : sp.D0_straight;
   const double D1 = ring ? sp.D1_circular : sp.D1_straight;
-  const double d_th = D0 + D1 * ego.v;  // (i) speed-dependent vicinity
+  // (i) speed-dependent vicinity between reference points; for leaders never
+  // shorter than what a vehicle standing D_s behind one needs to keep seeing it
+  const double d_th = D0 + D1 * ego.v;
+  const double d_leader = std::max(d_th, sp.D_s + 2.0 * vp.length + 2.0);
   const double lateral_gate = vp.width + sp.w_th;
   const double r_ego = norm(ego.p);
   const Skewed ego_now = to_skewed(ego.p.x, ego.p.y, ego.theta, ego.theta);
@@ -75,11 +78,15 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     }
   };
   for (const MotionObs& ob : obstacles) {
-    if (norm(ob.p - ego.p) >= d_th) continue;
+    const double dist = norm(ob.p - ego.p);
+    if (dist >= d_leader) continue;
+    const bool crossings = dist < d_th;
     // (ii) a possible cross-point of the two predicted paths
     Vec2 cand[2];
     int nc = 0;
-    if (!ego.circular && !ob.circular) {
+    if (!crossings) {
+      // beyond the crossing vicinity: only a leader can matter
+    } else if (!ego.circular && !ob.circular) {
       Vec2 x;
       if (skewed_cross_point(ego.front, ego.theta_d, ob.front, ob.theta_d, x) && norm(x) <= outer_radius &&
           ahead_on_line(ego.front, ego.theta_d, x) && ahead_on_line(ob.front, ob.theta_d, x))

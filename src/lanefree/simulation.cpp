@@ -366,8 +366,9 @@ bool Simulation::release_spot_free(const Trip& t) const {
   const Params& P = model_->params();
   const Branch& b = model_->geometry.branch(t.origin);
   const Vec2 p = b.end_along * b.a + t.lateral * b.n;
-  Body probe{p, wrap_pi(b.angle + kPi), P.vehicle.length + P.release.clear_distance, P.vehicle.width + 0.2};
-  probe.p = p - 0.1 * b.a;  // a little margin behind too
+  // from 0.1 m behind the release point (outward along the axis) to clear_distance ahead of the body
+  Body probe{p + 0.1 * b.a, wrap_pi(b.angle + kPi), P.vehicle.length + P.release.clear_distance + 0.1,
+             P.vehicle.width + 0.2};
   for (size_t i = 0; i < state_.size(); ++i) {
     const Vec2 q{state_.x[i], state_.y[i]};
     if (norm(q - p) > 3.0 * (P.vehicle.length + P.release.clear_distance) + P.vehicle.width) continue;
@@ -569,8 +570,10 @@ void Simulation::control(std::vector<Row>& rows) {
   for (size_t i = 0; i < n; ++i) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
-    const double d_th = ring ? P.safety.D0_circular + P.safety.D1_circular * state_.v[i]
-                             : P.safety.D0_straight + P.safety.D1_straight * state_.v[i];
+    // the safety controller's vicinity (it keeps leaders out to D_s + 2 sigma + 2 m)
+    const double d_th = std::max(ring ? P.safety.D0_circular + P.safety.D1_circular * state_.v[i]
+                                      : P.safety.D0_straight + P.safety.D1_straight * state_.v[i],
+                                 P.safety.D_s + 2.0 * sigma + 2.0);
     const double reach = std::max({m.interaction_cutoff + 2.0 * sigma, d_th, density_reach});
     grid_.query(state_.x[i], state_.y[i], reach, near);
     scratch_neighbors_.clear();
