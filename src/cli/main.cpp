@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   run->add_option("scenario", scenario_path, "scenario file (TOML)")->required();
   run->add_option("--out", out_dir, "run directory (default runs/<scenario name>)");
   run->add_option("--seed", seed, "override simulation.seed");
-  run->add_option("--set", sets, "override a parameter: dotted.key=value (repeatable)");
+  run->add_option("--set", sets, "override a parameter: dotted.key=value (repeatable)")->allow_extra_args(false);
   run->add_flag("--quiet", quiet, "no progress and no audit print-out");
   run->add_flag("--strict", strict, "exit with code 3 when the audit fails");
   run->add_flag("--no-trajectories", no_traj, "do not write trajectories.csv");
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> check_sets;
   auto* check = app.add_subcommand("check", "validate a scenario file and describe it");
   check->add_option("scenario", check_path, "scenario file (TOML)")->required();
-  check->add_option("--set", check_sets, "override a parameter: dotted.key=value (repeatable)");
+  check->add_option("--set", check_sets, "override a parameter: dotted.key=value (repeatable)")->allow_extra_args(false);
 
   try {
     app.parse(argc, argv);
