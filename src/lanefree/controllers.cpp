@@ -110,7 +110,7 @@ NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
 
 NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double v_star, double omega_star,
                          std::span<const NeighborObs> neighbors, const CircularNlfcParams& p,
-                         const CircularPhaseGains& g, const VehicleParams& vp) {
+                         const CircularPhaseGains& g, const VehicleParams& vp, double dt) {
   const double sigma = vp.length;
   const double v = ego.v;
   const Polar me = to_polar(ego.x, ego.y, ego.theta);
@@ -152,7 +152,11 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   const double a = (p.b - 1.0 / (r * r)) * v * v * std::max(ce, 0.0) + omega_star * v / r + p.A / (gap * gap);
   // (13) u = v cos(s)/r - (mu sin e + (b F sin e + Lambda) v - M) / a  (paper-notes 3)
   const double se = std::sin(e);
-  double u = v * cs / r - (g.mu2 * se + (p.b * out.F * se + Lambda) * v - M) / a;
+  double u_fb = -(g.mu2 * se + (p.b * out.F * se + Lambda) * v - M) / a;
+  // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
+  // chatter at low speed: a correction toward s_d stops at s_d within one step
+  if (dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;
+  double u = v * cs / r + u_fb;
   if (p.desired_rate_feedforward) u += s_d_rate;  // track a moving s_d (decisions.md D8)
   out.tan_delta = sigma * u / std::max(v, kSteerSpeedFloor);
   return out;

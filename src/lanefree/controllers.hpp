@@ -64,7 +64,9 @@ NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
 // s_d_rate (rad/s) is added to the yaw rate when feedforward is on.
 NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double v_star, double omega_star,
                          std::span<const NeighborObs> neighbors, const CircularNlfcParams& p,
-                         const CircularPhaseGains& g, const VehicleParams& vp);
+                         const CircularPhaseGains& g, const VehicleParams& vp, double dt = 0.0);
+// dt > 0: the sampled-data guard of decisions.md D9 (the feedback yaw rate never
+// turns the heading past the desired deviation within one step).
 
 // Curvature interval allowed by the boundary controllers (1/m; c = tan(delta)/sigma).
 struct CurvatureBounds {

@@ -193,7 +193,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
                                         : ego.phase == Phase::Rotating   ? P.circular.rotating
                                                                          : P.circular.exiting;
       nl = circular_nlfc(ego.obs, ego.s_d, ego.s_d_rate, v_star, P.speed.omega_star, sn.neighbors, P.circular,
-                         gains, vp);
+                         gains, vp, P.simulation.dt);
       d.deviation = wrap_pi(to_polar(p.x, p.y, ego.obs.theta).s - ego.s_d);
       break;
     }
