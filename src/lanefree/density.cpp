@@ -11,21 +11,6 @@ double polygon_area(const Vec2* poly, int n) {
   return 0.5 * std::abs(a);
 }
 
-namespace {
-int clip_half_plane(const Vec2* in, int n, Vec2 a, Vec2 b, Vec2* out) {
-  // keep the left side of the directed edge a -> b
-  int m = 0;
-  for (int i = 0; i < n; ++i) {
-    const Vec2 p = in[i];
-    const Vec2 q = in[(i + 1) % n];
-    const double dp = cross(b - a, p - a);
-    const double dq = cross(b - a, q - a);
-    if (dp >= 0.0) out[m++] = p;
-    if ((dp >= 0.0) != (dq >= 0.0)) out[m++] = p + (dp / (dp - dq)) * (q - p);
-  }
-  return m;
-}
-}  // namespace
 
 double rectangle_overlap_area(const Body& a, const Body& b) {
   Vec2 ca[4], cb[4];
@@ -37,7 +22,9 @@ double rectangle_overlap_area(const Body& a, const Body& b) {
   Vec2* cur = buf1;
   Vec2* nxt = buf2;
   for (int e = 0; e < 4 && n > 0; ++e) {
-    n = clip_half_plane(cur, n, ca[e], ca[(e + 1) % 4], nxt);
+    // keep the left side of the counter-clockwise edge ca[e] -> ca[e+1]
+    const Vec2 nrm = perp(ca[(e + 1) % 4] - ca[e]);
+    n = clip_convex(cur, n, nrm, dot(nrm, ca[e]), nxt);
     std::swap(cur, nxt);
   }
   return n >= 3 ? polygon_area(cur, n) : 0.0;

@@ -107,10 +107,7 @@ double point_polygon_distance(Vec2 q, const Vec2* poly, int n) {
   return inside ? 0.0 : best;
 }
 
-namespace {
-
-// Sutherland-Hodgman clip of a convex polygon by {q : dot(q, nrm) >= c}.
-int clip(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out) {
+int clip_convex(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out) {
   int m = 0;
   for (int i = 0; i < n; ++i) {
     const Vec2 p = in[i];
@@ -125,6 +122,9 @@ int clip(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out) {
   }
   return m;
 }
+
+namespace {
+
 
 Body shrunk(const Body& b, double tol) {
   if (tol <= 0.0) return b;
@@ -147,9 +147,9 @@ bool Roundabout::body_on_road(const Body& body, double tolerance) const {
   Vec2 a[8];
   Vec2 c[12];
   for (const GapPiece& g : gaps_) {
-    const int na = clip(corners, 4, g.n1, g.c1, a);
+    const int na = clip_convex(corners, 4, g.n1, g.c1, a);
     if (na == 0) continue;
-    const int nc = clip(a, na, g.n2, g.c2, c);
+    const int nc = clip_convex(a, na, g.n2, g.c2, c);
     for (int i = 0; i < nc; ++i)
       if (dot(c[i], c[i]) > r_out_ * r_out_) return false;
   }
@@ -166,9 +166,9 @@ double Roundabout::body_offroad_depth(const Body& body) const {
   // is some body point at least d from the road inside this wedge: beyond its branch
   // edges by d and outside the outer circle by d? (exact for the convex clipped part)
   auto reaches = [&](const GapPiece& g, double d) {
-    const int na = clip(corners, 4, g.n1, g.c1 + (g.edge1 ? d : 0.0), a);
+    const int na = clip_convex(corners, 4, g.n1, g.c1 + (g.edge1 ? d : 0.0), a);
     if (na == 0) return false;
-    const int nc = clip(a, na, g.n2, g.c2 + (g.edge2 ? d : 0.0), c);
+    const int nc = clip_convex(a, na, g.n2, g.c2 + (g.edge2 ? d : 0.0), c);
     const double r = r_out_ + d;
     for (int i = 0; i < nc; ++i)
       if (dot(c[i], c[i]) > r * r) return true;

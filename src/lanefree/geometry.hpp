@@ -89,6 +89,10 @@ class Roundabout {
   std::vector<GapPiece> gaps_;
 };
 
+// Sutherland-Hodgman clip of a convex polygon by the half-plane {q : dot(q, nrm) >= c};
+// `out` needs room for n + 1 vertices. Returns the vertex count.
+int clip_convex(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out);
+
 // Distance from point q to a convex polygon (0 when q is inside).
 double point_polygon_distance(Vec2 q, const Vec2* poly, int n);
 
