@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -30,6 +32,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+using lanefree::testing::TempDir;
 
 // ---------------------------------------------------------------------------
 // helpers
@@ -79,26 +82,6 @@ std::vector<std::string> lines_of(const std::string& text) {
   return out;
 }
 
-// a fresh directory per test, removed at the end
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "lanefree-cli-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
 
 struct Result {
   int rc = -1;  // exit code, or 128 + signal when killed by one
@@ -245,7 +228,7 @@ class Cli : public ::testing::Test {
   }
 
   std::string geometry_;
-  TempDir dir_;
+  TempDir dir_{"lanefree-cli"};
 };
 
 // ---------------------------------------------------------------------------

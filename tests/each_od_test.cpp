@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +27,7 @@ namespace lanefree {
 namespace {
 
 namespace fs = std::filesystem;
+using lanefree::testing::TempDir;
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -42,29 +45,11 @@ std::size_t column(const std::vector<std::string>& header, const std::string& na
   return 0;
 }
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "lanefree-each-od-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 // One test, so that the 8600 s of simulated time run once per ctest invocation
 // (gtest_discover_tests starts a process per test).
 TEST(EachOd, AllOdsPassTheAudit) {
-  TempDir dir;
+  const TempDir dir("lanefree-each-od");
   const ScenarioDef sc = load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-each-od.toml");
   RunOptions opt;
   opt.out_dir = (dir.path() / "run").string();

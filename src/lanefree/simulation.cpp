@@ -415,7 +415,10 @@ void Simulation::update_phases() {
     const double remaining = c.exit_total - state_.progress[i];
     Phase& ph = state_.phase[i];
     const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
-    const double s_d = desired_deviation(t.alpha, pol.r, pol.phi, std::max(0.0, remaining), g.inner_radius(), R);
+    // (27) is only needed where the entering phase starts or may end
+    const bool entering = ph == Phase::RingEntering || (ph == Phase::EntryBranch && norm(pf) < R);
+    const double s_d =
+        entering ? desired_deviation(t.alpha, pol.r, pol.phi, std::max(0.0, remaining), g.inner_radius(), R) : 0.0;
     // branch -> ring hand-over when the front axle (the aura centre) reaches the ring
     if (ph == Phase::EntryBranch && norm(pf) < R) {
       ph = Phase::RingEntering;
