@@ -34,29 +34,6 @@ BodyOffsets offsets() {
   return body_offsets(Roundabout(gd), vehicle(), BoundaryParams{});
 }
 
-Constraint half_plane(Vec2 p0, Vec2 nrm) {
-  Constraint c;
-  c.kind = Constraint::Kind::HalfPlane;
-  c.p0 = p0;
-  c.nrm = nrm;
-  return c;
-}
-
-Constraint circle(Constraint::Kind k, double radius) {
-  Constraint c;
-  c.kind = k;
-  c.radius = radius;
-  return c;
-}
-
-ConstraintGroup single(const Constraint& c, bool hard) {
-  ConstraintGroup g;
-  g.member[0] = c;
-  g.count = 1;
-  g.hard = hard;
-  return g;
-}
-
 Body body_of(const VehicleState& s, const VehicleParams& vp) {
   return Body{Vec2{s.x, s.y}, s.theta, vp.length, vp.width};
 }

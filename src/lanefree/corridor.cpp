@@ -31,8 +31,6 @@ Vec2 Constraint::gradient(Vec2 q) const {
   return kind == Kind::InsideCircle ? -1.0 * radial : radial;
 }
 
-namespace {
-
 Constraint half_plane(Vec2 p0, Vec2 nrm) {
   Constraint c;
   c.kind = Constraint::Kind::HalfPlane;
@@ -53,6 +51,9 @@ ConstraintGroup single(Constraint c, bool hard) {
   g.hard = hard;
   return g;
 }
+
+namespace {
+
 ConstraintGroup mouth(Constraint edge, Constraint outer, Constraint median) {
   ConstraintGroup g;
   g.member[0] = edge;

@@ -39,6 +39,12 @@ struct ConstraintGroup {
   std::array<Constraint, 2> gate{};
 };
 
+// Builders: a half-plane through p0 with unit normal nrm into the allowed side,
+// a circle about the origin, and a group of one constraint.
+Constraint half_plane(Vec2 p0, Vec2 nrm);
+Constraint circle(Constraint::Kind k, double radius);
+ConstraintGroup single(Constraint c, bool hard);
+
 // A corner of the road that the body side must pass (point obstacle), e.g. where
 // a branch edge meets the outer circle.
 struct CornerConstraint {

@@ -141,15 +141,7 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
     Vec2 nrm = perp(bh);
     const Vec2 centre = b.p + 0.5 * b.length * bh;
     if (dot(p - centre, nrm) < 0.0) nrm = -1.0 * nrm;
-    Constraint k;
-    k.kind = Constraint::Kind::HalfPlane;
-    k.nrm = nrm;
-    k.p0 = centre + (0.5 * b.width + half + bp.margin) * nrm;
-    ConstraintGroup grp;
-    grp.member[0] = k;
-    grp.count = 1;
-    grp.hard = false;
-    set.add(grp);
+    set.add(single(half_plane(centre + (0.5 * b.width + half + bp.margin) * nrm, nrm), false));
   }
 }
 
