@@ -415,6 +415,64 @@ TEST(SafetyLimit, ObstaclesBeyondTheVicinityAreIgnored) {
   EXPECT_EQ(limit(ego, {crossing_near}, false).kind, ConflictKind::CrossPoint);
 }
 
+// ---------------------------------------------------------------- the path band (Appendix D.C,
+// D15)
+
+TEST(SafetyBand, NeighbourInTheNextLaneIsNoLeader) {
+  // bodies 1.5 m apart side to side (centres 3.2 m): outside the band of w + w_th = 3.7 m
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 10.0);
+  const SafetyResult r = limit(ego, {straight_obs(1, {12.0, 3.2}, 0.0, 2.0)}, false);
+  EXPECT_EQ(r.kind, ConflictKind::None);
+}
+
+TEST(SafetyBand, BodyReachingIntoTheBandIsALeaderAtItsNearestPoint) {
+  // a body lying across the ego's path whose centre is 2.5 m to the side: its
+  // end reaches 0.4 m into the ego's own width; D_o is measured to its nearest edge
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 10.0);
+  const MotionObs across =
+      straight_obs(1, {20.0, 4.6}, -0.5 * kPi, 0.0);  // body from y = 4.6 down to 0.4
+  const SafetyResult r = limit(ego, {across}, false);
+  EXPECT_EQ(r.kind, ConflictKind::Leader);
+  EXPECT_EQ(r.obstacle, 1);
+  EXPECT_NEAR(r.D_o, 20.0 - 0.85 - 4.2,
+              1e-9);  // its side at x = 19.15, from the ego's front at 4.2
+}
+
+TEST(SafetyBand, SideBySideVehiclesDoNotHoldTheOneAhead) {
+  // two vehicles with 0.4 m between them, b's front 1 m ahead of a's: b is in a's
+  // band (a must drop back), a is wholly behind b's front (b goes on)
+  const MotionObs a = straight_obs(0, {0.0, 0.0}, 0.0, 8.0);
+  const MotionObs b = straight_obs(1, {1.0, 2.1}, 0.0, 8.0);
+  EXPECT_EQ(limit(a, {b}, false).kind, ConflictKind::Leader);
+  EXPECT_EQ(limit(b, {a}, false).kind, ConflictKind::None);
+}
+
+TEST(SafetyBand, OncomingBodyCountsOnlyInsideTheEgosOwnWidth) {
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 10.0);
+  // an oncoming body 2.0 m to the side (0.3 m of side gap) is in the w + w_th band but passes
+  EXPECT_EQ(limit(ego, {straight_obs(1, {30.0, 2.0}, kPi, 5.0)}, false).kind, ConflictKind::None);
+  // 1.4 m to the side it overlaps the ego's width: a standing target
+  const SafetyResult r = limit(ego, {straight_obs(1, {30.0, 1.4}, kPi, 5.0)}, false);
+  EXPECT_EQ(r.kind, ConflictKind::Leader);
+}
+
+TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
+  // the ego turns left on a rear-axle circle of radius 15 m about (0, 15); a
+  // standing body on that arc, 60 deg round it, is off the straight band
+  const MotionObs ob = straight_obs(1, Vec2{0.0, 15.0} + 15.0 * unit(-0.5 * kPi + deg2rad(60.0)),
+                                    deg2rad(60.0), 0.0);
+  MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 6.0);
+  EXPECT_EQ(limit(ego, {ob}, false).kind, ConflictKind::None);
+  ego.curvature = 1.0 / 15.0;
+  const SafetyResult r = limit(ego, {ob}, false);
+  EXPECT_EQ(r.kind, ConflictKind::Leader);
+  EXPECT_GT(r.D_o, 5.0);
+  EXPECT_LT(r.D_o, 15.0 * deg2rad(60.0));
+  // standing still, the steering command is no guide: the arc is not used
+  ego.v = 0.0;
+  EXPECT_EQ(limit(ego, {ob}, false).kind, ConflictKind::None);
+}
+
 TEST(SafetyLimit, NoObstaclesNoLimit) {
   const SafetyResult r = limit(straight_obs(0, {0.0, 0.0}, 0.0, 12.0), {}, false);
   EXPECT_EQ(r.kind, ConflictKind::None);

@@ -152,6 +152,37 @@ TEST(SimulationDeterminism, TwoRunsAreBitIdentical) {
   EXPECT_NE(state_hash(c.rows), state_hash(a.rows));
 }
 
+TEST(SimulationStopLine, EnteringVehicleWaitsBeforeTheRingWhileItsSectorIsJammed) {
+  // decisions.md D19: with a jam density so small that one ring vehicle in the
+  // sector jams it, the entering vehicle from branch 0 must hold its front
+  // outside the outer circle while (20) is at its floor, stop there, and go on later
+  ScenarioDef sc = etoile();
+  sc.params.density.sector_jam_density = 1e-4;
+  sc.params.release.random_lateral = false;
+  sc.demand.vehicles = {demand(0.0, 11, 5), demand(0.0, 10, 5), demand(3.0, 0, 6),
+                        demand(3.0, 11, 5), demand(6.0, 11, 5)};
+  const Outcome o = run(sc, true);
+  const double r_out = sc.geometry.outer_radius;
+  const double sigma = sc.params.vehicle.length;
+  bool stopped = false;
+  double min_front_radius_at_floor = 1e9;
+  for (const Row& r : o.rows) {
+    if (r.id != 2 || r.phase != Phase::EntryBranch) continue;
+    const double rf = norm(Vec2{r.x, r.y} + sigma * unit(r.theta));
+    if (r.v_desired <= sc.params.density.min_desired_speed)
+      min_front_radius_at_floor = std::min(min_front_radius_at_floor, rf);
+    if (r.v < 0.05) {
+      stopped = true;
+      EXPECT_GE(rf, r_out) << "standing with its front on the ring";
+    }
+  }
+  EXPECT_TRUE(stopped);
+  EXPECT_GE(min_front_radius_at_floor, r_out);
+  EXPECT_EQ(o.audit.collision_events, 0);
+  EXPECT_EQ(o.audit.unfinished, 0);
+  EXPECT_EQ(o.trips[2].exit_branch, 6);
+}
+
 TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {
   const ScenarioDef sc = load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-20.toml");
   ASSERT_EQ(sc.demand.vehicles.size(), 20U);

@@ -138,6 +138,11 @@ struct DensityParams {
   double sector_upstream_deg = 20.0;
   double sector_downstream_deg = 5.0;
   double min_desired_speed = 0.5;  // m/s, floor of the adaptive desired speed
+  // jam density of (20) (0: rho_max of (18)); an entering vehicle for which (20)
+  // asks no more than min_desired_speed stops before the outer circle (decisions.md D19)
+  double sector_jam_density = 0.04;
+  bool entry_stop_line = true;
+  double stop_line_margin = 1.0;  // m, body front to the outer circle at the stop line
 };
 
 // [policy] who has priority where entering and rotating vehicles meet (Section VI.C)

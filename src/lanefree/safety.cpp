@@ -37,6 +37,12 @@ int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]) {
 
 namespace {
 
+// m, lateral margin beside the ego's width within which an oncoming body is in its path
+constexpr double kOncomingMargin = 0.15;
+// 1/m, below this the ego's turn is treated as straight (radius above 500 m)
+constexpr double kMinTurnCurvature = 0.002;
+constexpr double kTurnBandSpeed = 2.5;  // m/s
+
 // counter-clockwise angle from a to b in [0, 2pi)
 double ccw_angle(Vec2 a, Vec2 b) { return wrap_2pi(std::atan2(b.y, b.x) - std::atan2(a.y, a.x)); }
 
@@ -53,6 +59,77 @@ bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_o
   return obs.id < ego.id;
 }
 
+// Path distance from the ego's front to the part of a body inside the band
+// |lateral| <= half_width ahead of the front; +inf when no part is inside or it
+// is farther than `range`. Skewed motion: the band runs along the heading.
+// Circular motion: along the circle through the front, in the unrolled frame
+// (arc length, radius offset); the body is small against the radius, so its
+// corners map to a convex quadrilateral there.
+// Path distance from the ego's front to the part of a body inside a band
+// |lateral| <= half_width ahead of the front, in a frame where the path is the
+// x axis; +inf when no part is inside or it is farther than `range`.
+double band_distance(const Vec2 local[4], double half_width, double range) {
+  double min_x = 1e18;
+  double max_x = -1e18;
+  for (int k = 0; k < 4; ++k) {
+    min_x = std::min(min_x, local[k].x);
+    max_x = std::max(max_x, local[k].x);
+  }
+  if (max_x < 0.0 || min_x > range) return 1e18;
+  Vec2 a[8];
+  Vec2 b[8];
+  int n = clip_convex(local, 4, {0.0, -1.0}, -half_width, a);  // y <= half_width
+  n = clip_convex(a, n, {0.0, 1.0}, -half_width, b);           // y >= -half_width
+  n = clip_convex(b, n, {1.0, 0.0}, 0.0, a);                   // x >= 0
+  double d = 1e18;
+  for (int k = 0; k < n; ++k) d = std::min(d, a[k].x);
+  return d <= range ? d : 1e18;
+}
+
+// The same along a circle through the ego's front: centre c, radius rf, turning
+// counter-clockwise (ccw) or clockwise, unrolled to (arc length, offset to the
+// left). The body is small against the radius, so its corners map to a convex
+// quadrilateral there; at most half the circle is searched.
+double arc_band_distance(Vec2 front, Vec2 c, bool ccw, const Vec2 corners[4], double half_width,
+                         double range) {
+  const double rf = norm(front - c);
+  const double a0 = std::atan2(front.y - c.y, front.x - c.x);
+  Vec2 local[4];
+  for (int k = 0; k < 4; ++k) {
+    const double a = wrap_pi(std::atan2(corners[k].y - c.y, corners[k].x - c.x) - a0);
+    const double rk = norm(corners[k] - c);
+    local[k] = ccw ? Vec2{rf * a, rf - rk} : Vec2{-rf * a, rk - rf};
+  }
+  return band_distance(local, half_width, std::min(range, 0.5 * kPi * rf));
+}
+
+// Where the ego is going, as bands ahead of its front (Appendix D.C): along the
+// heading, or along its circle about the roundabout centre for circular motion,
+// and in either case also along the arc it is turning on now.
+double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
+                          double range) {
+  double d = 1e18;
+  if (ego.circular) {
+    d = arc_band_distance(ego.front, {0.0, 0.0}, true, corners, half_width, range);
+  } else {
+    const Vec2 h = unit(ego.theta);
+    const Vec2 n = perp(h);
+    Vec2 local[4];
+    for (int k = 0; k < 4; ++k)
+      local[k] = {dot(corners[k] - ego.front, h), dot(corners[k] - ego.front, n)};
+    d = band_distance(local, half_width, range);
+  }
+  // at low speed the steering command is no guide to the path (it swings while
+  // standing): the arc is used only when moving
+  if (ego.v > kTurnBandSpeed && std::abs(ego.curvature) > kMinTurnCurvature) {
+    // rear-axle circle of radius 1/|curvature|; the front runs on a concentric one
+    const Vec2 c = ego.p + (1.0 / ego.curvature) * perp(unit(ego.theta));
+    d = std::min(d,
+                 arc_band_distance(ego.front, c, ego.curvature > 0.0, corners, half_width, range));
+  }
+  return d;
+}
+
 }  // namespace
 
 SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
@@ -65,8 +142,6 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   const double d_th = D0 + D1 * ego.v;
   const double d_leader = std::max(d_th, sp.D_s + 2.0 * vp.length + 2.0);
   const double lateral_gate = vp.width + sp.w_th;
-  const double r_ego = norm(ego.p);
-  const Skewed ego_now = to_skewed(ego.p.x, ego.p.y, ego.theta, ego.theta);
   double best = 1e18;
   double target_speed = 0.0;  // speed of the conflict point along the ego's heading
   auto consider = [&](double dist, ConflictKind kind, int id, double speed) {
@@ -107,31 +182,22 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
       const double d_obs = norm(cand[k] - ob.front);
       if (yields(ego, ob, d_ego, d_obs, rotating_priority)) consider(d_ego, ConflictKind::CrossPoint, ob.id, 0.0);
     }
-    // (iii) the closest vehicle in a narrow corridor around the ego's own path;
-    // oncoming vehicles (e.g. in the other half of a branch) are not leaders,
-    // their paths are handled as crossings (decisions.md D15)
-    // Appendix D.C with one refinement: the obstacle's body centre must be ahead of
-    // the ego's front, so two vehicles side by side never hold each other up
-    bool in_path = false;
-    const Vec2 ob_centre = ob.p + 0.5 * vp.length * unit(ob.theta);
+    // (iii) the closest vehicle in a narrow corridor around the ego's own path
+    // (Appendix D.C), decided on the obstacle's body: the part of the body inside
+    // the band of width w + w_th ahead of the ego's front, along the heading
+    // (skewed motion) or along the ego's circle (circular motion). D_o is the
+    // path distance from the ego's front to the nearest point of that part
+    // (decisions.md D15).
+    Vec2 corners[4];
+    body_corners({ob.p, ob.theta, vp.length, vp.width}, corners);
+    // an oncoming body (e.g. in the other half of a branch) counts only inside the
+    // ego's own width: its path is handled as a crossing (decisions.md D15)
     const bool oncoming = std::cos(ob.theta - ego.theta) <= 0.0;
-    const Skewed oc = to_skewed(ob_centre.x, ob_centre.y, ob.theta, ego.theta);
-    const Skewed ef = to_skewed(ego.front.x, ego.front.y, ego.theta, ego.theta);
-    if (oncoming) {
-      // an oncoming body counts only when it is already inside the ego's own lane width
-      in_path = oc.x >= ef.x && std::abs(oc.y - ego_now.y) < vp.width + 0.3;
-    } else if (ego.circular) {
-      const double dphi = ccw_angle(ego.front, ob_centre);
-      in_path = dphi < 0.5 * kPi && std::abs(norm(ob.p) - r_ego) < lateral_gate;
-    } else {
-      in_path = oc.x >= ef.x && std::abs(oc.y - ego_now.y) < lateral_gate;
-    }
-    if (in_path) {
-      // distance from the ego's front to the obstacle's body
-      Vec2 corners[4];
-      body_corners({ob.p, ob.theta, vp.length, vp.width}, corners);
+    const double half_band = oncoming ? 0.5 * vp.width + kOncomingMargin : 0.5 * lateral_gate;
+    const double d_band = path_band_distance(ego, corners, half_band, d_leader);
+    if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
-      consider(point_polygon_distance(ego.front, corners, 4), ConflictKind::Leader, ob.id, v_along);
+      consider(d_band, ConflictKind::Leader, ob.id, v_along);
     }
   }
   if (res.kind == ConflictKind::None) return res;

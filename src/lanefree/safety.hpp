@@ -19,6 +19,8 @@ struct MotionObs {
   double theta_d = 0.0;  // desired orientation (rad): the direction of a skewed motion
   bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
   bool entering = false; // still entering (entry branch or ring entering phase)
+  // 1/m, of the rear-axle path under the last steering command: tan(delta) / sigma
+  double curvature = 0.0;
 };
 
 enum class ConflictKind { None, CrossPoint, Leader };

@@ -135,6 +135,9 @@ void density_fields(P& p, F& f) {
   f("sector_upstream_deg", p.sector_upstream_deg);
   f("sector_downstream_deg", p.sector_downstream_deg);
   f("min_desired_speed", p.min_desired_speed);
+  f("sector_jam_density", p.sector_jam_density);
+  f("entry_stop_line", p.entry_stop_line);
+  f("stop_line_margin", p.stop_line_margin);
 }
 
 template <class P, class F>
@@ -731,8 +734,11 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
 
   c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
   c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);
-  c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star, "density.min_desired_speed",
-            d.min_desired_speed, fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
+  c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star,
+            "density.min_desired_speed", d.min_desired_speed,
+            fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
+  c.closed("density.sector_jam_density", d.sector_jam_density, 0.0, 1.0);
+  c.non_negative("density.stop_line_margin", d.stop_line_margin);
   c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
   c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
   c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);

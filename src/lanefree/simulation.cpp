@@ -161,8 +161,15 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
     v_star = ring ? adaptive_speed_ring(v_star, norm(p), rho, m.rho_max, P.density)
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
-  if (ego.phase == Phase::EntryBranch && !P.policy.entering_priority)
-    v_star = std::min(v_star, sector_speed(P.speed.v_star, ego.rho_sec, m.rho_max, P.density));  // (20)
+  bool stop_at_line = false;
+  if (ego.phase == Phase::EntryBranch && !P.policy.entering_priority) {
+    const double jam =
+        P.density.sector_jam_density > 0.0 ? P.density.sector_jam_density : m.rho_max;
+    const double v_sec = sector_speed(P.speed.v_star, ego.rho_sec, jam, P.density);  // (20)
+    v_star = std::min(v_star, v_sec);
+    // (20) at its floor: the sector is jammed, wait before the outer circle (D19)
+    stop_at_line = P.density.entry_stop_line && v_sec <= P.density.min_desired_speed;
+  }
   d.v_desired = v_star;
 
   NlfcOutput nl;
@@ -215,6 +222,19 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
       d.safety_active = true;
       d.conflict = static_cast<int>(sr.kind);
       d.conflict_with = sr.obstacle;
+    }
+  }
+  if (stop_at_line) {
+    // the safety law (37)-(38) with the stop line as a standing obstacle, D_s = 0;
+    // a vehicle that can no longer stop before it (F_min) goes on
+    const double D_line = norm(pf) - g.outer_radius() - P.density.stop_line_margin;
+    if (D_line > 0.0 && ego.obs.v * ego.obs.v < 2.0 * std::abs(vp.F_min) * D_line) {
+      const double f_line = std::min(P.safety.K1 * D_line - P.safety.K2 * ego.obs.v,
+                                     -ego.obs.v * ego.obs.v / (2.0 * D_line));
+      if (f_line < F) {
+        F = f_line;
+        d.safety_active = true;
+      }
     }
   }
   // input limits
@@ -519,6 +539,7 @@ void Simulation::control(std::vector<Row>& rows) {
     const Phase ph = state_.phase[i];
     MotionObs& mo = motion[i];
     mo.id = t.id;
+    mo.curvature = std::tan(state_.delta[i]) / sigma;
     mo.p = p;
     mo.front = p + sigma * unit(state_.theta[i]);
     mo.theta = state_.theta[i];
@@ -562,7 +583,8 @@ void Simulation::control(std::vector<Row>& rows) {
   std::vector<MotionObs> obstacles;
   std::vector<Body> bodies;
   const double density_reach = P.density.L + P.density.W + 2.0 * sigma;
-  for (size_t i = 0; i < n; ++i) {
+  // sense (3) and decide for vehicle i; `ignore` (an index or n) is left out of its obstacles
+  auto sense_and_decide = [&](size_t i, size_t ignore) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
     // the safety controller's vicinity (it keeps leaders out to D_s + 2 sigma + 2 m)
@@ -590,10 +612,10 @@ void Simulation::control(std::vector<Row>& rows) {
           nb.weight = P.policy.entering_factor;
         scratch_neighbors_.push_back(nb);
       }
-      if (norm(pj - motion[i].p) < d_th) obstacles.push_back(motion[j]);
-      if (norm(pj - motion[i].p) < density_reach) bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
+      if (norm(pj - motion[i].p) < d_th && j != ignore) obstacles.push_back(motion[j]);
+      if (norm(pj - motion[i].p) < density_reach)
+        bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
     }
-    audit_.neighbor_pairs += static_cast<std::int64_t>(scratch_neighbors_.size());
     EgoContext ego{{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]},
                    state_.phase[i],
                    t.origin,
@@ -611,6 +633,11 @@ void Simulation::control(std::vector<Row>& rows) {
       d.F = F_cap;
       d.speed_capped = true;
     }
+    return d;
+  };
+  for (size_t i = 0; i < n; ++i) {
+    Decision d = sense_and_decide(i, n);
+    audit_.neighbor_pairs += static_cast<std::int64_t>(scratch_neighbors_.size());
     newF[i] = d.F;
     newDelta[i] = d.delta;
     state_.s_d[i] = s_d[i];
@@ -636,6 +663,7 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.safety_active += d.safety_active;
     audit_.numerical_issues += d.numerical;
   }
+  release_deadlocks(newF, newDelta, sense_and_decide);
   // two-phase update: every command was computed from the same snapshot
   for (size_t i = 0; i < n; ++i) {
     state_.F[i] = newF[i];
@@ -644,6 +672,81 @@ void Simulation::control(std::vector<Row>& rows) {
                     state_.v[i], state_.F[i], state_.delta[i], state_.phase[i], state_.s_d[i],
                     state_.in_corridor[i] != 0, state_.offroad[i], state_.v_desired[i], state_.conflict[i],
                     state_.conflict_with[i]});
+  }
+}
+
+namespace {
+// who goes first when two vehicles hold each other (decisions.md D20): leaving
+// vehicles make room, rotating ones come next, entering ones last
+int release_rank(Phase p) {
+  switch (p) {
+    case Phase::RingExiting:
+    case Phase::ExitBranch:
+      return 2;
+    case Phase::Rotating:
+      return 1;
+    default:
+      return 0;
+  }
+}
+}  // namespace
+
+template <class Decide>
+void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
+                                   Decide&& decide_for) {
+  const Model& m = *model_;
+  const VehicleParams& vp = m.params().vehicle;
+  const double dt = m.params().simulation.dt;
+  const size_t n = state_.size();
+  constexpr double kSlow = 1.0;     // m/s, both below this: the pair is stuck
+  constexpr double kCreep = 2.0;    // m/s, speed cap of a released vehicle
+  constexpr double kHorizon = 1.5;  // s, its path must stay clear of the other for this long
+  constexpr double kClear = 0.2;    // m, by at least this
+  constexpr int kLeader = static_cast<int>(ConflictKind::Leader);
+  std::vector<int> index_of(trips_.size(), -1);
+  for (size_t i = 0; i < n; ++i)
+    index_of[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
+        static_cast<int>(i);
+  auto holds = [&](size_t a, size_t b) {
+    return state_.conflict[a] == kLeader && state_.conflict_with[a] >= 0 &&
+           index_of[static_cast<size_t>(state_.conflict_with[a])] == static_cast<int>(b) &&
+           state_.v[a] < kSlow;
+  };
+  // try to let `a` move on without `b` in its obstacles: a creep whose path over
+  // the horizon keeps clear of b's body
+  auto try_release = [&](size_t a, size_t b) {
+    Decision d = decide_for(a, b);
+    d.F = std::min(d.F, (kCreep - state_.v[a]) / dt);
+    if (d.F <= 0.0) return false;
+    const Body grown{Vec2{state_.x[b], state_.y[b]} - kClear * unit(state_.theta[b]),
+                     state_.theta[b], vp.length + 2.0 * kClear, vp.width + 2.0 * kClear};
+    VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
+    for (double tt = 0.0; tt < kHorizon; tt += dt) {
+      const double F = std::min(d.F, (kCreep - s.v) / dt);
+      s = step_exact(s, {F, d.delta}, vp.length, dt, nullptr);
+      if (bodies_overlap({{s.x, s.y}, s.theta, vp.length, vp.width}, grown)) return false;
+    }
+    newF[a] = d.F;
+    newDelta[a] = d.delta;
+    state_.conflict[a] = d.conflict;
+    state_.conflict_with[a] = d.conflict_with;
+    ++audit_.deadlock_releases;
+    return true;
+  };
+  for (size_t i = 0; i < n; ++i) {
+    if (state_.conflict[i] != kLeader || state_.conflict_with[i] < 0) continue;
+    const int jj = index_of[static_cast<size_t>(state_.conflict_with[i])];
+    if (jj < 0) continue;
+    const size_t j = static_cast<size_t>(jj);
+    if (j < i || !holds(i, j) || !holds(j, i)) continue;  // each pair once
+    const int ri = release_rank(state_.phase[i]);
+    const int rj = release_rank(state_.phase[j]);
+    const bool i_first = ri != rj ? ri > rj
+                                  : trips_[static_cast<size_t>(state_.trip[i])].id <
+                                        trips_[static_cast<size_t>(state_.trip[j])].id;
+    const size_t first = i_first ? i : j;
+    const size_t second = i_first ? j : i;
+    if (!try_release(first, second)) try_release(second, first);
   }
 }
 

@@ -114,6 +114,7 @@ struct Audit {
   std::int64_t vehicle_steps = 0;
   std::int64_t neighbor_pairs = 0;      // ego-neighbour pairs evaluated by the controllers
   std::int64_t safety_active = 0;       // vehicle-steps where the safety controller lowered F
+  std::int64_t deadlock_releases = 0;   // vehicle-steps released from a mutual hold (D20)
   std::vector<int> max_queue;           // per entrance, vehicles waiting at the branch end
   double queue_vehicle_seconds = 0.0;   // total waiting time at the branch ends
 };
@@ -154,6 +155,10 @@ class Simulation {
   void update_phases();
   void audit_state();
   void control(std::vector<Row>& rows);
+  // two slow vehicles that hold each other as leaders: one may creep on (D20)
+  template <class Decide>
+  void release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
+                         Decide&& decide_for);
   void integrate();
   void remove_finished();
 
