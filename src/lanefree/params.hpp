@@ -168,6 +168,9 @@ struct SafetyParams {
   double D0_straight = 10.0;
   double D1_straight = 8.0;
   double circular_threshold_deg = 10.0;
+  // s, horizon of the contact guard: commands rolled forward this long must not
+  // bring two bodies into contact, else F_min (0: off; decisions.md D21)
+  double guard_horizon = 0.5;
 };
 
 // [[demand.vehicles]]

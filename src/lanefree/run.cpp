@@ -54,6 +54,7 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["neighbor_pairs_per_step"] = a.vehicle_steps > 0 ? static_cast<double>(a.neighbor_pairs) / static_cast<double>(a.vehicle_steps) : 0.0;
   j["safety_active_vehicle_steps"] = a.safety_active;
   j["deadlock_releases"] = a.deadlock_releases;
+  j["contact_guard_brakes"] = a.contact_guard_brakes;
   j["max_queue_per_entrance"] = a.max_queue;
   j["queue_vehicle_seconds"] = a.queue_vehicle_seconds;
   return j;
@@ -84,7 +85,7 @@ void write_text(const fs::path& p, const std::string& text) {
   if (!f) throw std::runtime_error("cannot write " + p.string());
 }
 
-constexpr const char* kConflictNames[] = {"none", "cross", "leader"};
+constexpr const char* kConflictNames[] = {"none", "cross", "leader", "contact"};
 
 std::string fmt_opt(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(); }
 

@@ -163,6 +163,7 @@ void safety_fields(P& p, F& f) {
   f("D0_straight", p.D0_straight);
   f("D1_straight", p.D1_straight);
   f("circular_threshold_deg", p.circular_threshold_deg);
+  f("guard_horizon", p.guard_horizon);
 }
 
 // the parameter sections of the root table, in file order
@@ -731,6 +732,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("safety.D0_straight", sf.D0_straight);
   c.positive("safety.D1_straight", sf.D1_straight);
   c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
+  c.non_negative("safety.guard_horizon", sf.guard_horizon);
 
   c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
   c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);

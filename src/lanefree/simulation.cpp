@@ -663,7 +663,9 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.safety_active += d.safety_active;
     audit_.numerical_issues += d.numerical;
   }
-  release_deadlocks(newF, newDelta, sense_and_decide);
+  guard_contacts(newF, newDelta, {});
+  const std::vector<size_t> released = release_deadlocks(newF, newDelta, sense_and_decide);
+  if (!released.empty()) guard_contacts(newF, newDelta, released);  // a released creep is checked too
   // two-phase update: every command was computed from the same snapshot
   for (size_t i = 0; i < n; ++i) {
     state_.F[i] = newF[i];
@@ -676,6 +678,8 @@ void Simulation::control(std::vector<Row>& rows) {
 }
 
 namespace {
+// the `conflict` code of a vehicle braked by the contact guard (D21)
+constexpr int kContactConflict = 3;
 // who goes first when two vehicles hold each other (decisions.md D20): leaving
 // vehicles make room, rotating ones come next, entering ones last
 int release_rank(Phase p) {
@@ -692,8 +696,9 @@ int release_rank(Phase p) {
 }  // namespace
 
 template <class Decide>
-void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
-                                   Decide&& decide_for) {
+std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
+                                                  Decide&& decide_for) {
+  std::vector<size_t> released;
   const Model& m = *model_;
   const VehicleParams& vp = m.params().vehicle;
   const double dt = m.params().simulation.dt;
@@ -708,7 +713,7 @@ void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double
     index_of[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
         static_cast<int>(i);
   auto holds = [&](size_t a, size_t b) {
-    return state_.conflict[a] == kLeader && state_.conflict_with[a] >= 0 &&
+    return (state_.conflict[a] == kLeader || state_.conflict[a] == kContactConflict) && state_.conflict_with[a] >= 0 &&
            index_of[static_cast<size_t>(state_.conflict_with[a])] == static_cast<int>(b) &&
            state_.v[a] < kSlow;
   };
@@ -718,8 +723,20 @@ void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double
     Decision d = decide_for(a, b);
     d.F = std::min(d.F, (kCreep - state_.v[a]) / dt);
     if (d.F <= 0.0) return false;
-    const Body grown{Vec2{state_.x[b], state_.y[b]} - kClear * unit(state_.theta[b]),
-                     state_.theta[b], vp.length + 2.0 * kClear, vp.width + 2.0 * kClear};
+    // b's body grown by the clearance the two have now, at most kClear: the
+    // creep must not bring them closer than that
+    const Body now_a{{state_.x[a], state_.y[a]}, state_.theta[a], vp.length, vp.width};
+    Body grown{};
+    bool found = false;
+    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear}) {
+      grown = {Vec2{state_.x[b], state_.y[b]} - c * unit(state_.theta[b]), state_.theta[b], vp.length + 2.0 * c,
+               vp.width + 2.0 * c};
+      if (!bodies_overlap(now_a, grown)) {
+        found = true;
+        break;
+      }
+    }
+    if (!found) return false;
     VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
     for (double tt = 0.0; tt < kHorizon; tt += dt) {
       const double F = std::min(d.F, (kCreep - s.v) / dt);
@@ -731,10 +748,12 @@ void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double
     state_.conflict[a] = d.conflict;
     state_.conflict_with[a] = d.conflict_with;
     ++audit_.deadlock_releases;
+    released.push_back(a);
     return true;
   };
   for (size_t i = 0; i < n; ++i) {
-    if (state_.conflict[i] != kLeader || state_.conflict_with[i] < 0) continue;
+    if ((state_.conflict[i] != kLeader && state_.conflict[i] != kContactConflict) || state_.conflict_with[i] < 0)
+      continue;
     const int jj = index_of[static_cast<size_t>(state_.conflict_with[i])];
     if (jj < 0) continue;
     const size_t j = static_cast<size_t>(jj);
@@ -748,6 +767,67 @@ void Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double
     const size_t second = i_first ? j : i;
     if (!try_release(first, second)) try_release(second, first);
   }
+  return released;
+}
+
+void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
+                                const std::vector<size_t>& only) {
+  // last line of defence (decisions.md D21): every vehicle's commands are rolled
+  // forward over a short horizon, everybody else doing the same; a vehicle whose
+  // body would come within kClear of another's brakes at F_min this step
+  const Model& m = *model_;
+  const VehicleParams& vp = m.params().vehicle;
+  const double dt = m.params().simulation.dt;
+  const double horizon = m.params().safety.guard_horizon;
+  if (horizon <= 0.0) return;
+  const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
+  const size_t n = state_.size();
+  constexpr double kClear = 0.05;  // m
+  // predicted bodies, step by step
+  std::vector<Body> path(n * static_cast<size_t>(steps));
+  for (size_t i = 0; i < n; ++i) {
+    VehicleState s{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]};
+    for (int k = 0; k < steps; ++k) {
+      s = step_exact(s, {newF[i], newDelta[i]}, vp.length, dt, nullptr);
+      path[i * static_cast<size_t>(steps) + static_cast<size_t>(k)] = {{s.x, s.y}, s.theta, vp.length, vp.width};
+    }
+  }
+  auto grown = [&](const Body& b) {
+    return Body{b.p - kClear * unit(b.theta), b.theta, b.length + 2.0 * kClear, b.width + 2.0 * kClear};
+  };
+  std::vector<int> brake(n, -1);  // index of the vehicle it would touch
+  std::vector<int> near;
+  const double reach_base = no_collision_distance(vp.length, vp.width) + 2.0 * kClear;
+  std::vector<size_t> all;
+  if (only.empty()) {
+    all.resize(n);
+    std::iota(all.begin(), all.end(), size_t{0});
+  }
+  for (size_t i : only.empty() ? all : only) {
+    if (state_.v[i] <= 0.0 && newF[i] <= 0.0) continue;  // standing and staying put
+    grid_.query(state_.x[i], state_.y[i], reach_base + 2.0 * vp.v_max * horizon, near);
+    const Body now_i{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j == i) continue;
+      const Body now_j{{state_.x[j], state_.y[j]}, state_.theta[j], vp.length, vp.width};
+      if (bodies_overlap(now_i, now_j)) continue;  // already in contact: the audit has it
+      for (int k = 0; k < steps && brake[i] < 0; ++k) {
+        const Body& bi = path[i * static_cast<size_t>(steps) + static_cast<size_t>(k)];
+        const Body& bj = path[j * static_cast<size_t>(steps) + static_cast<size_t>(k)];
+        // i moving into where j is now, or both into each other
+        if (bodies_overlap(bi, grown(now_j)) || bodies_overlap(bi, grown(bj))) brake[i] = jj;
+      }
+      if (brake[i] >= 0) break;
+    }
+  }
+  for (size_t i = 0; i < n; ++i)
+    if (brake[i] >= 0 && newF[i] > vp.F_min) {
+      newF[i] = vp.F_min;
+      state_.conflict[i] = kContactConflict;
+      state_.conflict_with[i] = trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(brake[i])])].id;
+      ++audit_.contact_guard_brakes;
+    }
 }
 
 void Simulation::integrate() {

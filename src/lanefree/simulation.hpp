@@ -115,6 +115,7 @@ struct Audit {
   std::int64_t neighbor_pairs = 0;      // ego-neighbour pairs evaluated by the controllers
   std::int64_t safety_active = 0;       // vehicle-steps where the safety controller lowered F
   std::int64_t deadlock_releases = 0;   // vehicle-steps released from a mutual hold (D20)
+  std::int64_t contact_guard_brakes = 0; // vehicle-steps braked at F_min by the contact guard (D21)
   std::vector<int> max_queue;           // per entrance, vehicles waiting at the branch end
   double queue_vehicle_seconds = 0.0;   // total waiting time at the branch ends
 };
@@ -128,7 +129,7 @@ struct Row {
   bool in_corridor;
   double offroad;
   double v_desired;    // adaptive desired speed (17)-(20) used this step
-  int conflict;        // 0 none, 1 cross-point, 2 leader: what the safety controller braked for
+  int conflict;        // 0 none, 1 cross-point, 2 leader, 3 contact guard: what F was lowered for
   int conflict_with;   // id of the vehicle behind that conflict, -1 if none
 };
 
@@ -157,8 +158,12 @@ class Simulation {
   void control(std::vector<Row>& rows);
   // two slow vehicles that hold each other as leaders: one may creep on (D20)
   template <class Decide>
-  void release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
-                         Decide&& decide_for);
+  std::vector<size_t> release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
+                                        Decide&& decide_for);
+  // predicted contacts within safety.guard_horizon brake at F_min (D21)
+  // (`only` empty: every vehicle, else just those)
+  void guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
+                      const std::vector<size_t>& only);
   void integrate();
   void remove_finished();
 
