@@ -5,8 +5,14 @@
 #   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
 #   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
 #                    then the Python figure tests
-#   make run         simulate $(SCENARIO) into $(OUT) and plot it
-#                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES_ARGS=--corridors]
+#   make run         simulate $(SCENARIO) (default: the rush hour, scenarios/etoile-rush.toml)
+#                    into $(OUT), draw its macroscopic figures, print the headline numbers
+#                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES=micro|macro|both]
+#                               [FIGURES_ARGS=--corridors] (FIGURES_ARGS go to scripts/figures.py)
+#   make verify      the acceptance runs: etoile-rush seeds $(VERIFY_SEEDS) (rotating priority)
+#                    and one entering-priority run into $(VERIFY_DIR), their figures, and the
+#                    table of scripts/verify.py (exit 1 when a target is missed)
+#   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
 #   make bench       run the benchmarks of the Release build
 #   make format      clang-format -i the C++ sources in src tests bench
 #   make clean       remove build/ and build-asan/ (runs/ is kept)
@@ -20,15 +26,26 @@ CTEST_JOBS ?= 2
 BUILD_DIR ?= build
 ASAN_DIR  ?= build-asan
 
-SCENARIO     ?= scenarios/etoile-each-od.toml
+SCENARIO     ?= scenarios/etoile-rush.toml
 OUT          ?= runs/$(basename $(notdir $(SCENARIO)))
+FIGURES      ?= macro
 FIGURES_ARGS ?=
 BENCH_ARGS   ?=
+RUN_ARGS     ?=
+
+# acceptance runs (make verify); VERIFY_SET adds --set overrides to every run, e.g. a
+# shortened demand for a smoke test: VERIFY_SET='demand.generate.total=40 ...'
+VERIFY_DIR     ?= runs/verify
+VERIFY_SEEDS   ?= 1 2 3 4 5
+VERIFY_SET     ?=
+VERIFY_ARGS    ?=
+COMPARE        ?= runs/etoile-rush-entering
+COMPARE_OUT    ?= runs/compare
 
 FORMAT_DIRS := src tests bench
 
-.PHONY: all deps build build-asan test test-cpp test-asan test-python run bench format \
-        format-check clean
+.PHONY: all deps build build-asan test test-cpp test-asan test-python run verify compare bench \
+        format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -63,12 +80,46 @@ test-python:
 	$(PYTHON) -m unittest discover -s tests/figures
 
 run: deps build
-	./$(BUILD_DIR)/lanefree run $(SCENARIO) --out $(OUT)
-	$(PYTHON) scripts/figures.py $(OUT) $(FIGURES_ARGS)
+	./$(BUILD_DIR)/lanefree run $(SCENARIO) --out $(OUT) $(RUN_ARGS)
+	@if [ "$(FIGURES)" = macro ] || [ "$(FIGURES)" = both ]; then \
+	  $(PYTHON) scripts/macro_figures.py $(OUT); fi
+	@if [ "$(FIGURES)" = micro ] || [ "$(FIGURES)" = both ]; then \
+	  $(PYTHON) scripts/figures.py $(OUT) $(FIGURES_ARGS); fi
+	@echo
+	@$(PYTHON) scripts/verify.py --report $(OUT)
 	@echo
 	@echo "Run of $(SCENARIO) written to $(OUT)/:"
 	@ls -1 $(OUT) | sed 's|^|  $(OUT)/|'
-	@echo "Figures: $(OUT)/paths.png $(OUT)/speed.png $(OUT)/acceleration.png $(OUT)/steering.png"
+	@if [ "$(FIGURES)" != micro ]; then \
+	  echo "Figures: $(OUT)/fd.png $(OUT)/timeseries.png $(OUT)/snapshot.png"; fi
+	@if [ "$(FIGURES)" != macro ]; then \
+	  echo "Figures: $(OUT)/paths.png $(OUT)/speed.png $(OUT)/acceleration.png $(OUT)/steering.png"; fi
+	@echo "Replay: $(OUT)/replay.html"
+
+# seed 1 of each policy keeps its trajectories (for the snapshots); the others do not
+verify: deps build
+	@set -e; mkdir -p $(VERIFY_DIR); \
+	sets=""; for s in $(VERIFY_SET); do sets="$$sets --set $$s"; done; \
+	for seed in $(VERIFY_SEEDS); do \
+	  traj=""; [ "$$seed" = "$(firstword $(VERIFY_SEEDS))" ] || traj=--no-trajectories; \
+	  echo "verify: etoile-rush seed $$seed"; \
+	  ./$(BUILD_DIR)/lanefree run scenarios/etoile-rush.toml --out $(VERIFY_DIR)/etoile-rush-s$$seed \
+	      --seed $$seed --quiet $$traj $$sets; \
+	done; \
+	echo "verify: etoile-rush-entering seed $(firstword $(VERIFY_SEEDS))"; \
+	./$(BUILD_DIR)/lanefree run scenarios/etoile-rush-entering.toml --quiet \
+	    --out $(VERIFY_DIR)/etoile-rush-entering-s$(firstword $(VERIFY_SEEDS)) \
+	    --seed $(firstword $(VERIFY_SEEDS)) $$sets
+	$(PYTHON) scripts/macro_figures.py $(VERIFY_DIR)/etoile-rush-s$(firstword $(VERIFY_SEEDS)) \
+	    $(VERIFY_DIR)/etoile-rush-entering-s$(firstword $(VERIFY_SEEDS)) --out $(VERIFY_DIR)/figures
+	@echo
+	$(PYTHON) scripts/verify.py $(foreach s,$(VERIFY_SEEDS),$(VERIFY_DIR)/etoile-rush-s$(s)) \
+	    --safety-only $(VERIFY_DIR)/etoile-rush-entering-s$(firstword $(VERIFY_SEEDS)) $(VERIFY_ARGS)
+
+# the two policies' diagrams overlaid (runs made by `make run` and
+# `make run SCENARIO=scenarios/etoile-rush-entering.toml`)
+compare:
+	$(PYTHON) scripts/macro_figures.py $(OUT) $(COMPARE) --out $(COMPARE_OUT)
 
 bench: deps build
 	@if [ ! -x $(BUILD_DIR)/lanefree_bench ]; then \

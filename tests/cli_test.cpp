@@ -271,8 +271,27 @@ TEST_F(Cli, CheckDescribesEtoile) {
   EXPECT_TRUE(r.err.empty()) << r.err;
 }
 
+TEST_F(Cli, CheckDescribesTheRushHour) {
+  const Result r = run(dir_.path(), {"check", repo_path("scenarios/etoile-rush.toml")});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "vehicles 1600")) << r.out;
+  EXPECT_TRUE(contains(r.out, "generated 1600 of them over 1560 s")) << r.out;
+  EXPECT_TRUE(contains(r.out, "drain limit 1200 s")) << r.out;
+  const Result e = run(dir_.path(), {"check", repo_path("scenarios/etoile-rush-entering.toml")});
+  EXPECT_EQ(e.rc, 0) << e.err;
+}
+
 // ---------------------------------------------------------------------------
 // bad input: exit 2, one message with file, line and key, nothing written
+
+TEST_F(Cli, BadGeneratedDemand) {
+  const int line = count_lines(geometry_) + 4;
+  expect_bad_file("od.toml", geometry_ + "[demand.generate]\ntotal = 10\nduration = 60\nmatrix = [[1]]\n",
+                  {"od.toml:" + std::to_string(line) + ":", "demand.generate.matrix", "expected 12 rows"});
+  write_text(dir_ / "ok.toml", geometry_ + "[demand.generate]\ntotal = 10\nduration = 60\n");
+  expect_rejected({"run", "ok.toml", "--out", "out", "--set", "demand.generate.profile=[1, 2]"},
+                  {"--set demand.generate.profile", "expected 1 multiplier (one per 60 s interval"});
+}
 
 TEST_F(Cli, UnknownKey) {
   const int line = count_lines(geometry_) + 2;
@@ -376,7 +395,8 @@ TEST_F(Cli, SmallRunWritesEveryFile) {
   const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.err;
   const fs::path run_dir = dir_ / "run";
-  for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json", "summary.json"})
+  for (const char* f :
+       {"trajectories.csv", "trips.csv", "macro.csv", "geometry.json", "corridors.json", "summary.json"})
     EXPECT_TRUE(fs::is_regular_file(run_dir / f)) << f;
   EXPECT_TRUE(leftovers(dir_.path()).empty());
 
@@ -542,7 +562,7 @@ TEST_F(Cli, RerunReplacesRunDirectoryCompletely) {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir_ / "run")) names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
-  EXPECT_EQ(names, (std::vector<std::string>{"corridors.json", "geometry.json", "summary.json", "trips.csv"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"corridors.json", "geometry.json", "macro.csv", "summary.json", "trips.csv"}));
   EXPECT_TRUE(leftovers(dir_.path()).empty());
 }
 

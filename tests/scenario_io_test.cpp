@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -547,6 +548,162 @@ TEST(ScenarioIo, Demand) {
   expect_parts(
       error_of("[[geometry.branches]]\n[[demand.vehicles]]\norigin = \"x\"\ndestination = 0\n"),
       {"bad.toml:3:10: key 'demand.vehicles[0].origin'", "no branch has a name"});
+}
+
+TEST(ScenarioIo, GeneratedDemand) {
+  // line 10: [demand.generate]; its keys from line 11
+  const std::string gen = base() + "[demand.generate]\n";
+  const ScenarioDef d = parse_scenario(
+      gen + "total = 30\nduration = 150\ninterval = 60\nprofile = [1, 2, 2]\ndrain_limit = 100\n",
+      "ok.toml");
+  ASSERT_TRUE(d.demand.generate.has_value());
+  ASSERT_EQ(d.demand.vehicles.size(), 30U);
+  EXPECT_EQ(d.demand.explicit_count, 0U);
+  EXPECT_TRUE(d.demand.generate->matrix.empty());  // width product
+  // shares 60, 120, 60 -> 7.5, 15, 7.5 -> 8, 15, 7 (ties to the earlier interval)
+  int per[3] = {0, 0, 0};
+  for (const auto& v : d.demand.vehicles)
+    ++per[std::min(2, static_cast<int>(v.release_time / 60.0))];
+  EXPECT_EQ(per[0], 8);
+  EXPECT_EQ(per[1], 15);
+  EXPECT_EQ(per[2], 7);
+  // no simulation.duration given: the run ends at the last release + drain_limit at the latest
+  EXPECT_LT(d.demand.last_release, 150.0);
+  EXPECT_DOUBLE_EQ(d.params.simulation.duration, d.demand.last_release + 100.0);
+  // a given duration can only cut it shorter, from the file or a --set
+  EXPECT_DOUBLE_EQ(
+      parse_scenario(gen + "total = 30\nduration = 150\n", "ok", {"simulation.duration=50"})
+          .params.simulation.duration,
+      50.0);
+  EXPECT_DOUBLE_EQ(parse_scenario("[simulation]\nduration = 1e6\n" + base() +
+                                      "[demand.generate]\ntotal = 3\n"
+                                      "duration = 10\ndrain_limit = 5\n",
+                                  "ok")
+                       .params.simulation.duration,
+                   parse_scenario(gen + "total = 3\nduration = 10\ndrain_limit = 5\n", "ok")
+                       .params.simulation.duration);
+  // explicit vehicles keep ids 0.., the generated ones follow in release order
+  const ScenarioDef both =
+      parse_scenario(base() +
+                         "[[demand.vehicles]]\norigin = 0\ndestination = 1\nrelease_time = "
+                         "500\n[demand.generate]\ntotal = 4\n"
+                         "duration = 10\nmatrix = [[0, 1], [0, 0]]\n",
+                     "ok");
+  ASSERT_EQ(both.demand.vehicles.size(), 5U);
+  EXPECT_EQ(both.demand.explicit_count, 1U);
+  EXPECT_EQ(both.demand.vehicles[0].release_time, 500.0);
+  EXPECT_DOUBLE_EQ(both.demand.last_release, 500.0);
+  for (std::size_t i = 1; i < 5; ++i) {
+    EXPECT_EQ(both.demand.vehicles[i].origin, 0);  // the only OD with weight
+    EXPECT_EQ(both.demand.vehicles[i].destination, 1);
+    EXPECT_LT(both.demand.vehicles[i].release_time, 10.0);
+  }
+  // the seed draws the demand: same seed same demand, another seed another one
+  const std::string g10 = gen + "total = 10\nduration = 60\n";
+  const auto a = parse_scenario(g10, "ok", {"simulation.seed=4"}).demand.vehicles;
+  const auto b = parse_scenario(g10, "ok", {"simulation.seed=4"}).demand.vehicles;
+  const auto c = parse_scenario(g10, "ok", {"simulation.seed=5"}).demand.vehicles;
+  EXPECT_EQ(a[3].release_time, b[3].release_time);
+  EXPECT_NE(a[3].release_time, c[3].release_time);
+  // echoed in the JSON
+  const auto j = scenario_to_json(d);
+  EXPECT_EQ(j["demand"]["vehicle_count"], 30);
+  EXPECT_EQ(j["demand"]["generate"]["weights"], "width-product");
+  EXPECT_EQ(j["demand"]["generate"]["profile"].size(), 3U);
+  EXPECT_EQ(scenario_to_json(both)["demand"]["generate"]["matrix"][0][1], 1.0);
+  // overrides reach the generator, arrays included
+  const ScenarioDef o = parse_scenario(gen + "total = 30\nduration = 150\n", "ok",
+                                       {"demand.generate.total=12", "demand.generate.duration=120",
+                                        "demand.generate.profile=[0, 1]"});
+  ASSERT_EQ(o.demand.vehicles.size(), 12U);
+  for (const auto& v : o.demand.vehicles) EXPECT_GE(v.release_time, 60.0);
+}
+
+TEST(ScenarioIo, GeneratedDemandErrors) {
+  const std::string gen = base() + "[demand.generate]\n";
+  const std::string ok = "total = 10\nduration = 120\n";  // lines 11, 12; further keys from line 13
+  expect_parts(
+      error_of(gen + "duration = 120\n"),
+      {"bad.toml:10:1: key 'demand.generate.total': expected the number of vehicles, got nothing"});
+  expect_parts(error_of(gen + "total = 10\n"),
+               {"key 'demand.generate.duration': expected the release window"});
+  expect_parts(
+      error_of(gen + "total = 0\nduration = 120\n"),
+      {"bad.toml:11:9: key 'demand.generate.total': expected an integer in [1, 1000000], got 0"});
+  expect_parts(error_of(gen + "total = 2.5\nduration = 120\n"), {"bad.toml:11:9:", "got 2.5"});
+  expect_parts(error_of(gen + "total = 10\nduration = -1\n"),
+               {"bad.toml:12:12: key 'demand.generate.duration': expected a number > 0, got -1"});
+  expect_parts(error_of(gen + ok + "interval = 0\n"),
+               {"bad.toml:13:12: key 'demand.generate.interval': expected a number > 0"});
+  expect_parts(error_of(gen + ok + "drain_limit = 0\n"),
+               {"bad.toml:13:15: key 'demand.generate.drain_limit': expected a number > 0"});
+  expect_parts(error_of(gen + ok + "weights = \"uniform\"\n"),
+               {"bad.toml:13:11: key 'demand.generate.weights': expected \"width-product\"",
+                "got \"uniform\""});
+  expect_parts(
+      error_of(gen + ok + "weights = \"width-product\"\nmatrix = [[1, 1], [1, 1]]\n"),
+      {"bad.toml:14:10: key 'demand.generate.matrix': expected either demand.generate.weights or "
+       "demand.generate.matrix, not both"});
+  // matrix shape and values
+  expect_parts(error_of(gen + ok + "matrix = [[1, 1]]\n"),
+               {"bad.toml:13:10: key 'demand.generate.matrix': expected 2 rows (one per origin "
+                "branch), got 1"});
+  expect_parts(error_of(gen + ok + "matrix = [[1, 1], [1]]\n"),
+               {"bad.toml:13:19: key 'demand.generate.matrix[1]': expected 2 numbers (one per "
+                "destination branch), "
+                "got 1"});
+  expect_parts(
+      error_of(gen + ok + "matrix = [[1, -1], [1, 1]]\n"),
+      {"bad.toml:13:15: key 'demand.generate.matrix[0][1]': expected a number >= 0, got -1"});
+  expect_parts(error_of(gen + ok + "matrix = [[1, nan], [1, 1]]\n"),
+               {"key 'demand.generate.matrix[0][1]': expected a finite number"});
+  expect_parts(error_of(gen + ok + "matrix = [[1, \"x\"], [1, 1]]\n"),
+               {"key 'demand.generate.matrix[0][1]': expected a number, got \"x\""});
+  expect_parts(error_of(gen + ok + "matrix = [[0, 0], [0, 0]]\n"),
+               {"bad.toml:13:10: key 'demand.generate.matrix': expected at least one weight > 0, "
+                "got all 0"});
+  expect_parts(error_of(gen + ok + "matrix = 3\n"),
+               {"key 'demand.generate.matrix': expected an array of 2 rows"});
+  // profile: one multiplier per interval, >= 0, not all 0
+  expect_parts(error_of(gen + ok + "profile = [1]\n"),
+               {"bad.toml:13:11: key 'demand.generate.profile': expected 2 multipliers (one per 60 "
+                "s interval of "
+                "demand.generate.duration = 120 s), got 1"});
+  expect_parts(error_of(gen + ok + "profile = []\n"),
+               {"key 'demand.generate.profile': expected 2 multipliers"});
+  expect_parts(
+      error_of(gen + ok + "profile = [1, -0.5]\n"),
+      {"bad.toml:13:15: key 'demand.generate.profile[1]': expected a number >= 0, got -0.5"});
+  expect_parts(error_of(gen + ok + "profile = [0, 0]\n"),
+               {"key 'demand.generate.profile': expected at least one multiplier > 0, got all 0"});
+  expect_parts(error_of(gen + ok + "profile = 1\n"),
+               {"key 'demand.generate.profile': expected an array of numbers"});
+  expect_parts(error_of(gen + ok + "flows = [1]\n"),
+               {"bad.toml:13:1: unknown key 'demand.generate.flows'", "total, duration, interval"});
+  expect_parts(error_of(base() + "[demand]\ngenerate = 3\n"),
+               {"key 'demand.generate': expected a table, got 3"});
+  // and from --set
+  expect_parts(error_of(gen + ok, {"demand.generate.total=-3"}),
+               {"--set demand.generate.total: key 'demand.generate.total': expected an integer"});
+  expect_parts(
+      error_of(gen + ok, {"demand.generate.profile=[1,2,3]"}),
+      {"--set demand.generate.profile: key 'demand.generate.profile': expected 2 multipliers"});
+}
+
+TEST(ScenarioIo, MacroIntervalIsAMultipleOfTheStep) {
+  EXPECT_EQ(
+      parse_scenario(base() + "[output]\nmacro_interval = 30\n", "ok").params.output.macro_interval,
+      30.0);
+  EXPECT_EQ(parse_scenario(base(), "ok").params.output.macro_interval, 60.0);
+  EXPECT_NO_THROW(parse_scenario(base() + "[output]\nmacro_interval = 0.3\n",
+                                 "ok"));  // 3 steps, through rounding
+  expect_parts(error_of(base() + "[output]\nmacro_interval = 0.25\n"),
+               {"bad.toml:11:18: key 'output.macro_interval': expected a positive multiple of "
+                "simulation.dt = 0.1, "
+                "got 0.25"});
+  expect_parts(error_of(base() + "[output]\nmacro_interval = 0\n"),
+               {"key 'output.macro_interval'"});
+  expect_parts(error_of(base(), {"output.macro_interval=0.05"}), {"--set output.macro_interval:"});
 }
 
 TEST(ScenarioIo, OverridesApply) {

@@ -38,7 +38,20 @@ void print_audit(const lanefree::RunResult& r, const std::string& out_dir) {
              a.steer_limit_hits, a.speed_cap_hits, a.boundary_active, a.bounds_crossed);
   fmt::print("simulated {:.1f} s in {:.2f} s wall ({:.1f}x real time)\n", r.simulated_seconds, r.wall_seconds,
              r.wall_seconds > 0 ? r.simulated_seconds / r.wall_seconds : 0.0);
-  fmt::print("outputs: {}/ (trajectories.csv trips.csv geometry.json corridors.json summary.json)\n", out_dir);
+  if (r.summary.contains("drain")) {
+    const auto& d = r.summary["drain"];
+    const std::string how = d["ended_by"].get<std::string>();
+    if (how == "empty") {
+      fmt::print("ended: network empty {:.1f} s after the last release (t = {:.1f} s)\n",
+                 d["drain_time_s"].get<double>(), r.simulated_seconds);
+    } else {
+      fmt::print("ended: {} at t = {:.1f} s with {} vehicles on the network and {} queued\n",
+                 how == "drain_limit" ? "DRAIN LIMIT HIT" : how, r.simulated_seconds,
+                 d["on_network_at_end"].get<std::int64_t>(), d["queued_at_end"].get<std::int64_t>());
+    }
+  }
+  fmt::print("outputs: {}/ (trajectories.csv trips.csv macro.csv geometry.json corridors.json summary.json)\n",
+             out_dir);
 }
 
 }  // namespace
@@ -85,9 +98,14 @@ int main(int argc, char** argv) {
       for (const auto& c : m.corridors) ++kinds[static_cast<int>(c.kind)];
       fmt::print("{}: ok\n  scenario '{}': {} branches, {} ODs ({} visible, {} next-branch, {} invisible)\n",
                  check_path, sc.name, m.geometry.branch_count(), m.corridors.size(), kinds[0], kinds[1], kinds[2]);
-      fmt::print("  ring {} m to {} m, vehicles {}, dt {} s, duration {} s\n", sc.geometry.inner_radius,
+      fmt::print("  ring {} m to {} m, vehicles {}, dt {} s, duration {:.6g} s\n", sc.geometry.inner_radius,
                  sc.geometry.outer_radius, sc.demand.vehicles.size(), sc.params.simulation.dt,
                  sc.params.simulation.duration);
+      if (sc.demand.generate) {
+        fmt::print("  generated {} of them over {:.6g} s (last release {:.1f} s), drain limit {:.6g} s\n",
+                   sc.demand.vehicles.size() - sc.demand.explicit_count, sc.demand.generate->duration,
+                   sc.demand.last_release, sc.demand.generate->drain_limit);
+      }
       return 0;
     } catch (const lanefree::ScenarioError& e) {
       std::cerr << "error: " << e.what() << "\n";

@@ -5,6 +5,7 @@
 // struct (e.g. [controller.circular] mu1 = 10).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -174,8 +175,31 @@ struct VehicleDemand {
   std::optional<double> speed;    // m/s at release
 };
 
+// [demand.generate] a demand drawn from an OD matrix and a release-rate profile
+// (docs/decisions.md D30); expanded into vehicles when the scenario loads
+struct DemandGenerate {
+  std::int64_t total = 0;   // vehicles, exactly this many
+  double duration = 0.0;    // s, release window [0, duration)
+  // OD weights, rows origin, columns destination (branch_count^2 values, U-turns
+  // included); empty: entry_width(origin) * exit_width(destination)
+  std::vector<std::vector<double>> matrix;
+  double interval = 60.0;        // s, length of one profile interval (the last may be shorter)
+  std::vector<double> profile;   // release-rate multiplier per interval; empty: 1 everywhere
+  double drain_limit = 1200.0;   // s the run may go on after the last release to empty the network
+};
+
 struct DemandDef {
-  std::vector<VehicleDemand> vehicles;
+  std::vector<VehicleDemand> vehicles;  // explicit vehicles first, then the generated ones
+  std::size_t explicit_count = 0;       // how many of vehicles came from [[demand.vehicles]]
+  std::optional<DemandGenerate> generate;
+  // with [demand.generate]: the run ends at last release + drain_limit at the latest
+  // (simulation.duration is resolved to that, or kept if given and earlier)
+  double last_release = 0.0;  // s, latest release_time of all vehicles
+};
+
+// [output] measurements written next to the trajectories
+struct OutputParams {
+  double macro_interval = 60.0;  // s, sample length of macro.csv (a multiple of simulation.dt)
 };
 
 struct Params {
@@ -190,6 +214,7 @@ struct Params {
   SafetyParams safety;
   PolicyParams policy;
   ReleaseParams release;
+  OutputParams output;
 };
 
 struct ScenarioDef {

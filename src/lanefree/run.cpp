@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "lanefree/macro.hpp"
 #include "lanefree/scenario_io.hpp"
 #include "lanefree/version.hpp"
 
@@ -101,6 +102,42 @@ nlohmann::json corridors_json(const Model& m) {
   return {{"corridors", arr}};
 }
 
+MacroLayout macro_layout(const Model& m) {
+  MacroLayout l;
+  l.inner_radius = m.geometry.inner_radius();
+  l.outer_radius = m.geometry.outer_radius();
+  std::vector<double> axes;
+  for (int k = 0; k < m.geometry.branch_count(); ++k) axes.push_back(m.geometry.branch(k).angle);
+  l.detector_angles = detector_angles(axes);
+  return l;
+}
+
+// headline numbers of macro.csv for summary.json
+nlohmann::json macro_summary(const std::vector<MacroSample>& samples, double interval) {
+  nlohmann::json j;
+  j["interval_s"] = interval;
+  j["samples"] = samples.size();
+  double max_ring = 0.0, max_ring_t = 0.0, max_flow = 0.0;
+  std::int64_t max_exited = 0;
+  nlohmann::json min_speed = nullptr;
+  for (const MacroSample& s : samples) {
+    if (s.on_ring > max_ring) {
+      max_ring = s.on_ring;
+      max_ring_t = s.t_start;
+    }
+    max_flow = std::max(max_flow, s.flow_vph());
+    max_exited = std::max(max_exited, s.exited);
+    const double v = s.mean_speed();
+    if (std::isfinite(v) && (min_speed.is_null() || v < min_speed.get<double>())) min_speed = v;
+  }
+  j["max_on_roundabout"] = max_ring;
+  j["max_on_roundabout_t_start_s"] = max_ring_t;
+  j["max_exited_per_sample"] = max_exited;
+  j["max_flow_vph"] = max_flow;
+  j["min_mean_speed_mps"] = min_speed;
+  return j;
+}
+
 // A directory that becomes out_dir only when everything in it is complete.
 class StagedDir {
  public:
@@ -156,6 +193,13 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   }
   RunResult res;
   std::vector<Row> rows;
+  // the macroscopic observer sees each step's rows, queues and releases (macro.hpp)
+  const Params& P = scenario.params;
+  const auto entrances = static_cast<std::size_t>(model->geometry.branch_count());
+  MacroObserver macro(macro_layout(*model), P.output.macro_interval, P.simulation.dt, entrances);
+  std::vector<MacroVehicle> seen;
+  std::vector<int> queues(entrances, 0);
+  std::size_t due = sim.due();
   fmt::memory_buffer buf;
   const double duration = scenario.params.simulation.duration;
   double next_progress = 0.0;
@@ -174,6 +218,17 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
                        r.in_corridor ? 1 : 0, r.offroad, r.v_desired, kConflictNames[r.conflict], r.conflict_with);
       std::fwrite(buf.data(), 1, buf.size(), traj);
     }
+    seen.clear();
+    for (const Row& r : rows) seen.push_back({r.id, r.x, r.y, r.v});
+    for (std::size_t k = 0; k < entrances; ++k) queues[k] = static_cast<int>(sim.queue_length(k));
+    MacroFrame frame;
+    frame.t = t;
+    frame.vehicles = seen;
+    frame.queues = queues;
+    frame.released = static_cast<int>(sim.due() - due);
+    frame.exited = static_cast<int>(rows.size() - sim.state().size());  // removal is the step's last stage
+    due = sim.due();
+    macro.observe(frame);
     if (opt.progress && sim.time() >= next_progress) {
       opt.progress(sim.time(), duration, sim.state().size());
       next_progress = sim.time() + 1.0;
@@ -182,6 +237,14 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   if (traj && std::fclose(traj) != 0) throw std::runtime_error("cannot write trajectories.csv");
   if (res.cancelled) return res;  // the staged directory is removed
   sim.finalize();
+  {
+    const WorldState& ws = sim.state();
+    seen.clear();
+    for (std::size_t i = 0; i < ws.size(); ++i)
+      seen.push_back({sim.trips()[static_cast<std::size_t>(ws.trip[i])].id, ws.x[i], ws.y[i], ws.v[i]});
+    macro.finish(sim.time(), seen);
+  }
+  write_text(dir.path() / "macro.csv", macro_csv(macro.samples(), macro.layout().detector_angles.size(), entrances));
 
   // trips.csv
   std::string trips = "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,corridor_violation_steps,offroad_steps,entered_time,queued,lateral\n";
@@ -211,6 +274,33 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   s["trips"] = res.trips;
   s["exited"] = res.exited;
   s["audit"] = audit_to_json(res.audit);
+  // how the run ended, and how long the network took to empty after the last release
+  {
+    const DemandDef& dem = scenario.demand;
+    const bool empty = sim.due() == sim.trips().size() && sim.state().size() == 0 && sim.queued() == 0;
+    const double t_end = sim.time();
+    const bool drain_hit =
+        !empty && dem.generate && t_end >= dem.last_release + dem.generate->drain_limit - 1e-9;
+    std::string ended_by = "duration";
+    if (empty) {
+      ended_by = "empty";
+    } else if (drain_hit) {
+      ended_by = "drain_limit";
+    } else if (P.simulation.stop_on_collision && res.audit.collision_events > 0 &&
+               t_end < P.simulation.duration - 1e-9) {
+      ended_by = "collision";
+    }
+    nlohmann::json d;
+    d["ended_by"] = ended_by;
+    d["last_release_s"] = dem.last_release;
+    d["drain_limit_s"] = dem.generate ? nlohmann::json(dem.generate->drain_limit) : nlohmann::json(nullptr);
+    d["drain_limit_hit"] = drain_hit;
+    d["drain_time_s"] = empty ? nlohmann::json(std::max(0.0, t_end - dem.last_release)) : nlohmann::json(nullptr);
+    d["on_network_at_end"] = sim.state().size();
+    d["queued_at_end"] = sim.queued();
+    s["drain"] = d;
+  }
+  s["macro"] = macro_summary(macro.samples(), P.output.macro_interval);
   s["interaction_cutoff_m"] = model->interaction_cutoff;
   s["parameters"] = scenario_to_json(scenario);
   res.summary = s;

@@ -29,6 +29,7 @@
 #include <toml++/toml.h>
 #endif
 
+#include "lanefree/demand.hpp"
 #include "lanefree/math.hpp"
 
 namespace lanefree {
@@ -162,6 +163,11 @@ void safety_fields(P& p, F& f) {
   f("circular_threshold_deg", p.circular_threshold_deg);
 }
 
+template <class P, class F>
+void output_fields(P& p, F& f) {
+  f("macro_interval", p.macro_interval);
+}
+
 // the parameter sections of the root table, in file order
 template <class P, class F>
 void param_sections(P& p, F& f) {
@@ -178,6 +184,7 @@ void param_sections(P& p, F& f) {
   f.table("safety", [&](auto& g) { safety_fields(p.safety, g); });
   f.table("policy", [&](auto& g) { policy_fields(p.policy, g); });
   f.table("release", [&](auto& g) { release_fields(p.release, g); });
+  f.table("output", [&](auto& g) { output_fields(p.output, g); });
 }
 
 template <class P, class F>
@@ -737,6 +744,13 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
   c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
   c.non_negative("release.clear_distance", p.release.clear_distance);
+  // macro.csv samples are whole numbers of steps
+  const double steps = p.output.macro_interval / s.dt;
+  c.require(p.output.macro_interval > 0.0 && std::round(steps) >= 1.0 &&
+                std::abs(steps - std::round(steps)) <= 1e-9 * std::max(1.0, steps),
+            "output.macro_interval", p.output.macro_interval,
+            fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
+            {"output.macro_interval", "simulation.dt"});
 }
 
 double wrap_deg(double a) {
@@ -854,6 +868,110 @@ int branch_ref(const Context& ctx, const std::string& key, const toml::node* n,
   ctx.wrong(key, *n, "a branch index (integer) or a branch name (string)");
 }
 
+// ---------------------------------------------------------------------------
+// [demand.generate]: an OD matrix and a release-rate profile (D30)
+
+// an array of finite numbers >= 0, of exactly `want` elements when want > 0
+std::vector<double> read_weights(const Context& ctx, const std::string& key, const toml::node& n,
+                                 std::string_view what, std::size_t want) {
+  const auto* arr = n.as_array();
+  if (arr == nullptr) ctx.wrong(key, n, fmt::format("an array of {}", what));
+  if (want > 0 && arr->size() != want)
+    ctx.fail(ctx.where(n), fmt::format("key '{}': expected {} {}, got {}", key, want, what, arr->size()));
+  std::vector<double> out;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const toml::node& e = *arr->get(i);
+    const std::string ek = index_key(key, i);
+    const double v = to_number(ctx, ek, e);
+    if (v < 0.0) ctx.wrong(ek, e, "a number >= 0");
+    out.push_back(v);
+  }
+  return out;
+}
+
+void read_generate(Context& ctx, const toml::node& node, const GeometryDef& g, const Params& p, DemandDef& out) {
+  const std::string key = "demand.generate";
+  const auto* t = node.as_table();
+  if (t == nullptr) ctx.wrong(key, node, "a table");
+  DemandGenerate gen;
+  TableReader r(ctx, t, key);
+  const Checker c(ctx);
+  const toml::node* total = r.take("total");
+  if (total == nullptr)
+    ctx.fail(ctx.where(node), fmt::format("key '{}.total': expected the number of vehicles, got nothing", key));
+  constexpr std::int64_t kMaxTotal = 1000000;
+  const auto* ti = total->as_integer();
+  if (ti == nullptr || ti->get() < 1 || ti->get() > kMaxTotal)
+    ctx.wrong(key + ".total", *total, fmt::format("an integer in [1, {}]", kMaxTotal));
+  gen.total = ti->get();
+  const toml::node* duration = r.take("duration");
+  if (duration == nullptr)
+    ctx.fail(ctx.where(node),
+             fmt::format("key '{}.duration': expected the release window in s, got nothing", key));
+  gen.duration = to_number(ctx, key + ".duration", *duration);
+  c.positive(key + ".duration", gen.duration);
+  r("interval", gen.interval);
+  c.positive(key + ".interval", gen.interval);
+  r("drain_limit", gen.drain_limit);
+  c.positive(key + ".drain_limit", gen.drain_limit);
+
+  // OD weights: the width product by name, or an explicit matrix
+  const std::size_t nb = g.branches.size();
+  const toml::node* weights = r.take("weights");
+  const toml::node* matrix = r.take("matrix");
+  if (weights != nullptr && matrix != nullptr) {
+    ctx.fail(ctx.where_any({key + ".matrix", key + ".weights"}),
+             fmt::format("key '{}.matrix': expected either {}.weights or {}.matrix, not both", key, key, key));
+  }
+  if (weights != nullptr) {
+    const auto* s = weights->as_string();
+    if (s == nullptr || s->get() != "width-product")
+      ctx.wrong(key + ".weights", *weights, "\"width-product\" (or an explicit demand.generate.matrix)");
+  }
+  if (matrix != nullptr) {
+    const std::string mk = key + ".matrix";
+    const auto* rows = matrix->as_array();
+    if (rows == nullptr) ctx.wrong(mk, *matrix, fmt::format("an array of {} rows (one per origin branch)", nb));
+    if (rows->size() != nb)
+      ctx.fail(ctx.where(*matrix), fmt::format("key '{}': expected {} rows (one per origin branch), got {}", mk,
+                                               nb, rows->size()));
+    double sum = 0.0;
+    for (std::size_t o = 0; o < nb; ++o) {
+      gen.matrix.push_back(read_weights(ctx, index_key(mk, o), *rows->get(o),
+                                        "numbers (one per destination branch)", nb));
+      for (double w : gen.matrix.back()) sum += w;
+    }
+    if (!(sum > 0.0))
+      ctx.fail(ctx.where(*matrix), fmt::format("key '{}': expected at least one weight > 0, got all 0", mk));
+  }
+
+  // the profile: one multiplier per interval
+  const std::size_t intervals = profile_intervals(gen.duration, gen.interval).size();
+  if (const toml::node* prof = r.take("profile")) {
+    const std::string pk = key + ".profile";
+    const auto* arr = prof->as_array();
+    if (arr != nullptr && arr->size() != intervals) {
+      ctx.fail(ctx.where(*prof),
+               fmt::format("key '{}': expected {} multiplier{} (one per {} s interval of {}.duration = {} s), "
+                           "got {}",
+                           pk, intervals, intervals == 1 ? "" : "s", num(gen.interval), key, num(gen.duration),
+                           arr->size()));
+    }
+    gen.profile = read_weights(ctx, pk, *prof, "numbers (release-rate multipliers)", 0);
+    double sum = 0.0;
+    for (double m : gen.profile) sum += m;
+    if (!(sum > 0.0))
+      ctx.fail(ctx.where(*prof), fmt::format("key '{}': expected at least one multiplier > 0, got all 0", pk));
+  } else {
+    gen.profile.assign(intervals, 1.0);
+  }
+  r.finish();
+
+  std::vector<VehicleDemand> drawn = generate_demand(gen, g, p.simulation.seed);
+  out.vehicles.insert(out.vehicles.end(), drawn.begin(), drawn.end());
+  out.generate = std::move(gen);
+}
+
 void read_demand(Context& ctx, const toml::node* node, const GeometryDef& g, const Params& p,
                  DemandDef& out) {
   const toml::table* t = nullptr;
@@ -882,8 +1000,10 @@ void read_demand(Context& ctx, const toml::node* node, const GeometryDef& g, con
     }
     out.vehicles.push_back(veh);
   });
-  // further ways of giving demand (an OD matrix) are read here, from r
+  out.explicit_count = out.vehicles.size();
+  if (const toml::node* gn = r.take("generate")) read_generate(ctx, *gn, g, p, out);
   r.finish();
+  for (const auto& v : out.vehicles) out.last_release = std::max(out.last_release, v.release_time);
 }
 
 // ---------------------------------------------------------------------------
@@ -911,6 +1031,13 @@ ScenarioDef decode(const toml::table& root, Context& ctx, const std::string& sou
   check_params(c, def.params, def.geometry);
   check_branches(ctx, c, def.geometry, def.params);
   read_demand(ctx, demand, def.geometry, def.params, def.demand);
+  if (def.demand.generate) {
+    // a generated demand ends the run at its last release + drain_limit at the latest;
+    // a simulation.duration given in the file or by --set can only cut it shorter
+    const double end = def.demand.last_release + def.demand.generate->drain_limit;
+    double& duration = def.params.simulation.duration;
+    duration = ctx.has("simulation.duration") ? std::min(duration, end) : end;
+  }
 
   if (def.name.empty()) def.name = std::filesystem::path(source_name).stem().string();
   return def;
@@ -987,7 +1114,25 @@ nlohmann::json scenario_to_json(const ScenarioDef& scenario) {
                           {"outer_radius", scenario.geometry.outer_radius},
                           {"branches", std::move(branches)}};
   param_sections(scenario.params, w);
-  w.json()["demand"] = {{"vehicle_count", scenario.demand.vehicles.size()}};
+  const DemandDef& dem = scenario.demand;
+  nlohmann::json demand = {{"vehicle_count", dem.vehicles.size()},
+                           {"explicit_count", dem.explicit_count},
+                           {"last_release", dem.last_release}};
+  if (dem.generate) {
+    const DemandGenerate& g = *dem.generate;
+    nlohmann::json gj = {{"total", g.total},
+                         {"duration", g.duration},
+                         {"interval", g.interval},
+                         {"profile", g.profile},
+                         {"drain_limit", g.drain_limit}};
+    if (g.matrix.empty()) {
+      gj["weights"] = "width-product";
+    } else {
+      gj["matrix"] = g.matrix;
+    }
+    demand["generate"] = std::move(gj);
+  }
+  w.json()["demand"] = std::move(demand);
   return std::move(w.json());
 }
 

@@ -143,6 +143,10 @@ class Simulation {
   const WorldState& state() const { return state_; }
   const std::vector<Trip>& trips() const { return trips_; }
   size_t queued() const;  // vehicles waiting at the branch ends now
+  // read-only views for observers (macro.hpp): trips whose release time has come
+  // (joined a queue or the road), and the queue now waiting at one entrance
+  size_t due() const { return next_release_; }
+  size_t queue_length(size_t entrance) const { return queues_[entrance].size(); }
   const Audit& audit() const { return audit_; }
   const Model& model() const { return *model_; }
   // close the books: count unfinished trips

@@ -1,0 +1,197 @@
+#!/usr/bin/python3
+"""Acceptance table of rush-hour runs: the paper's claims as measurable targets.
+
+Usage:
+    /usr/bin/python3 scripts/verify.py RUN_DIR [RUN_DIR ...] [--safety-only RUN_DIR]...
+                                       [--min-ring-speed V] [--min-saturation S] [--report]
+
+Reads summary.json and macro.csv (docs/outputs.md) of each run and prints one row
+per run:
+
+    collisions   audit.collision_events                          target 0 (every run)
+    offroad      audit.offroad_vehicle_steps                     target 0 (every run)
+    exited       exited / trips                                  target all
+    min speed    lowest sample mean_speed among the samples with a vehicle on the
+                 ring (m/s)                                      target >= --min-ring-speed
+    saturation   mean exits over the densest quarter of samples (most vehicles on
+                 the ring) / mean exits over the best quarter (most exits); full-
+                 length samples only, a quarter is ceil(n / 4)   target >= --min-saturation
+    capacity     mean exits of the best quarter, per hour (veh/h; reported only)
+    ended        how the run ended: empty (+ drain time after the last release),
+                 drain_limit, duration or collision (reported only)
+
+Runs given with --safety-only (e.g. the entering-priority run, where the paper
+itself shows a quasi-gridlock) are held to the two safety targets only.
+
+Exit status: 0 when every target holds (or with --report), 1 when one fails,
+2 on bad input (one message naming the file).
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from macro_figures import InputError, read_macro  # noqa: E402
+
+DEFAULT_MIN_RING_SPEED = 2.0  # m/s: a sample mean below this is taken as (quasi-)gridlock
+DEFAULT_MIN_SATURATION = 0.8  # exits at the highest densities keep 80 % of the best
+
+
+def fail(msg):
+    print(f"verify.py: error: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_summary(path):
+    if not os.path.isfile(path):
+        raise InputError(f"{path}: file not found (expected the summary.json of a lanefree run)")
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = json.load(f)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"{path}: not valid JSON ({e})") from None
+    try:
+        audit = doc["audit"]
+        out = {
+            "collisions": int(audit["collision_events"]),
+            "offroad": int(audit["offroad_vehicle_steps"]),
+            "trips": int(doc["trips"]),
+            "exited": int(doc["exited"]),
+            "scenario": str(doc.get("scenario", "")),
+            "seed": doc.get("seed"),
+            "drain": doc.get("drain") or {},
+        }
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"{path}: missing or bad key {e} (expected audit.collision_events, "
+                         "audit.offroad_vehicle_steps, trips, exited)") from None
+    try:
+        out["entering_priority"] = bool(doc["parameters"]["policy"]["entering_priority"])
+    except (KeyError, TypeError):
+        out["entering_priority"] = None
+    return out
+
+
+def quarter_mean(values):
+    values = sorted(values, reverse=True)
+    k = max(1, math.ceil(len(values) / 4))
+    return sum(values[:k]) / k
+
+
+def measures(macro):
+    """min ring speed, saturation and capacity (veh/h) from the columns of macro.csv."""
+    speeds = [v for v in macro["mean_speed"] if not math.isnan(v)]
+    min_speed = min(speeds) if speeds else math.nan
+    length = macro["t_end"] - macro["t_start"]
+    full = [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
+    if not full:
+        return min_speed, math.nan, math.nan
+    exits = [float(macro["exited"][i]) for i in full]
+    ring = [float(macro["on_roundabout"][i]) for i in full]
+    best = quarter_mean(exits)
+    k = max(1, math.ceil(len(full) / 4))
+    densest = sorted(range(len(full)), key=lambda i: (-ring[i], i))[:k]
+    dense = sum(exits[i] for i in densest) / k
+    saturation = dense / best if best > 0 else math.nan
+    capacity = best * 3600.0 / float(length[full[0]])
+    return min_speed, saturation, capacity
+
+
+def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
+    if not os.path.isdir(run_dir):
+        raise InputError(f"{run_dir}: not a directory (expected a lanefree run directory)")
+    s = read_summary(os.path.join(run_dir, "summary.json"))
+    macro = read_macro(os.path.join(run_dir, "macro.csv"))
+    min_speed, saturation, capacity = measures(macro)
+    checks = {
+        "collisions": s["collisions"] == 0,
+        "offroad": s["offroad"] == 0,
+    }
+    if not safety_only:
+        checks["exited"] = s["exited"] == s["trips"]
+        checks["min speed"] = not math.isnan(min_speed) and min_speed >= min_speed_target
+        checks["saturation"] = not math.isnan(saturation) and saturation >= min_sat_target
+    d = s["drain"]
+    ended = str(d.get("ended_by", "?"))
+    if ended == "empty" and isinstance(d.get("drain_time_s"), (int, float)):
+        ended += f" +{d['drain_time_s']:.0f} s"
+    policy = {True: "entering", False: "rotating", None: "?"}[s["entering_priority"]]
+    return {
+        "run": os.path.basename(os.path.normpath(run_dir)),
+        "policy": policy + (" (safety only)" if safety_only else ""),
+        "collisions": str(s["collisions"]),
+        "offroad": str(s["offroad"]),
+        "exited": f"{s['exited']}/{s['trips']}",
+        "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
+        "saturation": "-" if math.isnan(saturation) else f"{saturation:.2f}",
+        "capacity": "-" if math.isnan(capacity) else f"{capacity:.0f}",
+        "ended": ended,
+        "checks": checks,
+    }
+
+
+COLUMNS = ["run", "policy", "collisions", "offroad", "exited", "min speed", "saturation",
+           "capacity", "ended", "result"]
+
+
+def table(rows):
+    cells = []
+    for r in rows:
+        failed = [k for k, ok in r["checks"].items() if not ok]
+        r = dict(r, result="PASS" if not failed else "FAIL: " + ", ".join(failed))
+        cells.append([r[c] for c in COLUMNS])
+    heads = ["run", "policy", "collisions", "offroad", "exited", "min v (m/s)", "saturation",
+             "capacity (veh/h)", "ended", "result"]
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    out = ["  ".join(h.ljust(w) for h, w in zip(heads, widths)).rstrip(),
+           "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
+    return "\n".join(out)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="verify.py",
+                                     description="Acceptance table of lanefree rush-hour runs.")
+    parser.add_argument("run_dirs", metavar="RUN_DIR", nargs="*",
+                        help="runs held to every target")
+    parser.add_argument("--safety-only", metavar="RUN_DIR", action="append", default=[],
+                        help="a run held to the safety targets only (repeatable)")
+    parser.add_argument("--min-ring-speed", type=float, default=DEFAULT_MIN_RING_SPEED,
+                        help=f"m/s, lowest acceptable sample mean ring speed "
+                             f"(default {DEFAULT_MIN_RING_SPEED})")
+    parser.add_argument("--min-saturation", type=float, default=DEFAULT_MIN_SATURATION,
+                        help=f"lowest acceptable saturation measure (default "
+                             f"{DEFAULT_MIN_SATURATION})")
+    parser.add_argument("--report", action="store_true",
+                        help="print the table and exit 0 whatever the targets say")
+    args = parser.parse_args(argv)
+    if not args.run_dirs and not args.safety_only:
+        fail("expected at least one RUN_DIR")
+    for name in ("min_ring_speed", "min_saturation"):
+        v = getattr(args, name)
+        if not math.isfinite(v) or v < 0:
+            fail(f"--{name.replace('_', '-')}: expected a finite number >= 0, got {v}")
+    try:
+        rows = [evaluate(d, False, args.min_ring_speed, args.min_saturation)
+                for d in args.run_dirs]
+        rows += [evaluate(d, True, args.min_ring_speed, args.min_saturation)
+                 for d in args.safety_only]
+    except InputError as e:
+        fail(str(e))
+    print(table(rows))
+    failed = [r["run"] for r in rows if not all(r["checks"].values())]
+    print(f"targets: collisions 0, offroad 0, all exited, min ring speed >= "
+          f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g} "
+          f"(safety-only runs: collisions and offroad)")
+    if failed:
+        print(f"{len(failed)} of {len(rows)} runs miss a target: {', '.join(failed)}")
+        return 0 if args.report else 1
+    print(f"all {len(rows)} runs meet their targets")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,243 @@
+"""Tests of scripts/macro_figures.py and scripts/verify.py on small synthetic run directories.
+
+Run with:  /usr/bin/python3 -m unittest discover -s tests/figures
+"""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+FIGURES = os.path.join(ROOT, "scripts", "macro_figures.py")
+VERIFY = os.path.join(ROOT, "scripts", "verify.py")
+PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+INNER, OUTER = 20.0, 35.0
+BRANCHES = [
+    {"name": "East", "angle_deg": 0.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
+    {"name": "North", "angle_deg": 90.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
+    {"name": "West", "angle_deg": 180.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
+    {"name": "South", "angle_deg": 270.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
+]
+HEADER = ("t_start,t_end,on_roundabout,exited,mean_speed,flow_vph,entered,released,queued,"
+          "max_queue,on_network")
+
+
+def macro_rows(ring, exits, speeds, length=60.0, last_length=None):
+    rows = []
+    for k, (n, e, v) in enumerate(zip(ring, exits, speeds)):
+        t0 = k * length
+        t1 = t0 + (last_length if (last_length and k == len(ring) - 1) else length)
+        vs = "" if v is None else f"{v:.3f}"
+        rows.append(f"{t0:.3f},{t1:.3f},{n:.3f},{e},{vs},{e * 60.0:.3f},{e},{e},0,0,{n:.3f}")
+    return rows
+
+
+def make_run(path, ring, exits, speeds, collisions=0, offroad=0, trips=None, exited=None,
+             entering=False, busy_t=None, last_length=None):
+    """A run directory; with busy_t, trajectories.csv has a crowd of 3 on the ring at busy_t."""
+    os.makedirs(path, exist_ok=True)
+    with open(os.path.join(path, "macro.csv"), "w") as f:
+        f.write("\n".join([HEADER] + macro_rows(ring, exits, speeds, last_length=last_length))
+                + "\n")
+    total = sum(exits) if trips is None else trips
+    summary = {
+        "scenario": os.path.basename(path), "seed": 1, "trips": total,
+        "exited": sum(exits) if exited is None else exited,
+        "audit": {"collision_events": collisions, "offroad_vehicle_steps": offroad},
+        "drain": {"ended_by": "empty", "drain_time_s": 30.0, "last_release_s": 100.0},
+        "parameters": {"policy": {"entering_priority": entering}},
+    }
+    with open(os.path.join(path, "summary.json"), "w") as f:
+        json.dump(summary, f)
+    with open(os.path.join(path, "geometry.json"), "w") as f:
+        json.dump({"inner_radius": INNER, "outer_radius": OUTER, "dt": 0.1,
+                   "vehicle": {"length": 4.0, "width": 1.8}, "branches": BRANCHES}, f)
+    if busy_t is not None:
+        lines = ["t,id,x,y,theta,v,F,delta,phase"]
+        for step in range(-2, 3):
+            t = busy_t + 0.1 * step
+            n = 3 if step == 0 else 1  # the crowd is at busy_t only
+            for vid in range(n):
+                phi = 0.5 * vid
+                lines.append(f"{t:.3f},{vid},{27 * math.cos(phi):.6f},{27 * math.sin(phi):.6f},"
+                             f"{phi + math.pi / 2:.7f},5.0,0.0,0.0,rotating")
+            lines.append(f"{t:.3f},9,60.0,1.0,3.1415927,5.0,0.0,0.0,entry_branch")
+        with open(os.path.join(path, "trajectories.csv"), "w") as f:
+            f.write("\n".join(lines) + "\n")
+
+
+def run(script, *args):
+    return subprocess.run([PYTHON, script, *args], capture_output=True, text=True, timeout=120)
+
+
+def is_png(path):
+    with open(path, "rb") as f:
+        return f.read(8) == PNG_SIGNATURE
+
+
+class MacroFiguresTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="macro-figures-test-")
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def path(self, *parts):
+        return os.path.join(self.tmp, *parts)
+
+    def test_one_run_writes_three_pngs_into_the_run_dir(self):
+        make_run(self.path("a"), [2, 8, 12, 5], [3, 9, 10, 4], [11.0, 7.0, 5.5, 9.0], busy_t=150.0)
+        r = run(FIGURES, self.path("a"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for name in ("fd.png", "timeseries.png", "snapshot.png"):
+            self.assertTrue(is_png(self.path("a", name)), name)
+        # the busiest sample is the third (120-180 s); its busiest step is busy_t
+        self.assertIn("busiest step t = 150.0 s (4 vehicles on the network)", r.stdout)
+
+    def test_two_runs_overlay_and_one_snapshot_each(self):
+        make_run(self.path("rot"), [2, 8, 12], [3, 9, 10], [11.0, 7.0, 5.5], busy_t=130.0)
+        make_run(self.path("ent"), [3, 15, 30], [3, 6, 1], [10.0, 3.0, 0.4], entering=True,
+                 busy_t=125.0)
+        r = run(FIGURES, self.path("rot"), self.path("ent"), "--out", self.path("cmp"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for name in ("fd.png", "timeseries.png", "snapshot-rot.png", "snapshot-ent.png"):
+            self.assertTrue(is_png(self.path("cmp", name)), name)
+        self.assertFalse(os.path.exists(self.path("rot", "fd.png")))
+
+    def test_several_runs_need_out(self):
+        make_run(self.path("a"), [1], [1], [5.0])
+        make_run(self.path("b"), [1], [1], [5.0])
+        r = run(FIGURES, self.path("a"), self.path("b"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--out", r.stderr)
+
+    def test_no_trajectories_no_snapshot(self):
+        make_run(self.path("a"), [2, 8], [3, 9], [11.0, None])  # an empty ring speed is allowed
+        r = run(FIGURES, self.path("a"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(is_png(self.path("a", "fd.png")))
+        self.assertFalse(os.path.exists(self.path("a", "snapshot.png")))
+        self.assertIn("no snapshot", r.stderr)
+
+    def test_bad_input_exits_2_and_writes_nothing(self):
+        make_run(self.path("a"), [2, 8], [3, 9], [11.0, 7.0])
+        cases = {
+            "missing": None,
+            "header": "t,on_roundabout\n0,1\n",
+            "value": HEADER + "\n0.000,60.000,abc,1,2.0,3.0,1,1,0,0,1\n",
+            "fields": HEADER + "\n0.000,60.000,1.0\n",
+            "nan": HEADER + "\n0.000,60.000,nan,1,2.0,3.0,1,1,0,0,1\n",
+            "times": HEADER + "\n60.000,60.000,1.0,1,2.0,3.0,1,1,0,0,1\n",
+        }
+        for case, text in cases.items():
+            with self.subTest(case=case):
+                d = self.path(case)
+                make_run(d, [1], [1], [5.0])
+                if text is None:
+                    os.remove(os.path.join(d, "macro.csv"))
+                else:
+                    with open(os.path.join(d, "macro.csv"), "w") as f:
+                        f.write(text)
+                r = run(FIGURES, self.path("a"), d, "--out", self.path("out-" + case))
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertIn(os.path.join(d, "macro.csv"), r.stderr)
+                self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+                out = self.path("out-" + case)
+                self.assertFalse(os.path.exists(out) and os.listdir(out), os.listdir(out)
+                                 if os.path.exists(out) else None)
+        r = run(FIGURES, self.path("nope"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("not a directory", r.stderr)
+
+    def test_deterministic_png(self):
+        make_run(self.path("a"), [2, 8, 12], [3, 9, 10], [11.0, 7.0, 5.5], busy_t=130.0)
+        self.assertEqual(run(FIGURES, self.path("a"), "--out", self.path("o1")).returncode, 0)
+        self.assertEqual(run(FIGURES, self.path("a"), "--out", self.path("o2")).returncode, 0)
+        for name in ("fd.png", "timeseries.png", "snapshot.png"):
+            with open(self.path("o1", name), "rb") as f1, open(self.path("o2", name), "rb") as f2:
+                self.assertEqual(f1.read(), f2.read(), name)
+
+
+class VerifyTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="verify-test-")
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def path(self, *parts):
+        return os.path.join(self.tmp, *parts)
+
+    def test_measures(self):
+        sys.path.insert(0, os.path.join(ROOT, "scripts"))
+        import verify
+        # 8 full samples: quarters of 2; densest ring 40, 50 have exits 30, 31; best exits 40, 38
+        macro = {
+            "t_start": [60.0 * k for k in range(9)],
+            "t_end": [60.0 * (k + 1) for k in range(8)] + [500.0],  # the last is partial
+            "on_roundabout": [5, 10, 20, 30, 40, 50, 25, 8, 60],
+            "exited": [5, 12, 38, 40, 31, 30, 20, 6, 0],
+            "mean_speed": [11.0, 10.0, 8.0, 6.0, 4.5, 3.0, 7.0, math.nan, 0.1],
+        }
+        import numpy as np
+        macro = {k: np.array(v, dtype=float) for k, v in macro.items()}
+        min_speed, saturation, capacity = verify.measures(macro)
+        self.assertAlmostEqual(min_speed, 0.1)  # the partial sample's speed still counts
+        self.assertAlmostEqual(saturation, (30 + 31) / (40 + 38))  # the partial one does not
+        self.assertAlmostEqual(capacity, 39.0 * 60.0)
+
+    def test_table_and_exit_codes(self):
+        make_run(self.path("good"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0])
+        make_run(self.path("jam"), [5, 40, 80, 80], [5, 20, 2, 0], [11.0, 4.0, 0.2, 0.0],
+                 trips=100, exited=27)
+        make_run(self.path("crash"), [5, 20], [5, 20], [11.0, 8.0], collisions=2, entering=True)
+        r = run(VERIFY, self.path("good"))
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("PASS", r.stdout)
+        head = r.stdout.splitlines()[0]
+        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation"):
+            self.assertIn(col, head)
+        r = run(VERIFY, self.path("good"), self.path("jam"))
+        self.assertEqual(r.returncode, 1)
+        jam = [l for l in r.stdout.splitlines() if l.startswith("jam")][0]
+        self.assertIn("27/100", jam)
+        self.assertIn("FAIL: exited, min speed, saturation", jam)
+        self.assertIn("drain", r.stdout + "drain")  # the table names how each run ended
+        # safety-only runs are held to collisions and offroad only
+        r = run(VERIFY, "--safety-only", self.path("jam"))
+        self.assertEqual(r.returncode, 0, r.stdout)
+        r = run(VERIFY, self.path("good"), "--safety-only", self.path("crash"))
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("FAIL: collisions", r.stdout)
+        # --report never fails on targets
+        self.assertEqual(run(VERIFY, "--report", self.path("jam")).returncode, 0)
+        # looser targets let the jam pass its speed check
+        r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0")
+        self.assertIn("FAIL: exited", r.stdout)
+        self.assertNotIn("min speed", r.stdout.splitlines()[2])
+
+    def test_bad_input(self):
+        make_run(self.path("a"), [1], [1], [5.0])
+        os.remove(self.path("a", "summary.json"))
+        r = run(VERIFY, self.path("a"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("summary.json", r.stderr)
+        with open(self.path("a", "summary.json"), "w") as f:
+            f.write("{\"trips\": 1}")
+        r = run(VERIFY, self.path("a"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("missing or bad key", r.stderr)
+        self.assertEqual(run(VERIFY).returncode, 2)
+        self.assertEqual(run(VERIFY, self.path("missing")).returncode, 2)
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,188 @@
+// run_scenario in-process with a generated demand: macro.csv against the
+// trajectories it summarises, the books of releases and exits, how the run ended
+// (network empty or drain limit), and determinism. A short cut of the rush-hour
+// scenario (scenarios/etoile-rush.toml) keeps it fast.
+#include "lanefree/run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "lanefree/scenario_io.hpp"
+#include "temp_dir.hpp"
+
+namespace lanefree {
+namespace {
+
+using lanefree::testing::TempDir;
+
+std::string read_text(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out(1);
+  for (char c : s) {
+    if (c == sep) {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
+
+// a CSV as header -> column index, and rows
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::size_t col(const std::string& name) const {
+    for (std::size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return i;
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+};
+
+Csv read_csv(const std::filesystem::path& p) {
+  Csv c;
+  std::istringstream in(read_text(p));
+  std::string line;
+  std::getline(in, line);
+  c.header = split(line, ',');
+  while (std::getline(in, line)) c.rows.push_back(split(line, ','));
+  return c;
+}
+
+std::string fmt_set(const std::string& key, const std::string& value) { return key + "=" + value; }
+
+// the rush-hour scenario cut to `total` vehicles over `window` s
+ScenarioDef short_rush(int total, double window, double drain,
+                       std::vector<std::string> extra = {}) {
+  std::vector<std::string> o = {fmt_set("demand.generate.total", std::to_string(total)),
+                                fmt_set("demand.generate.duration", std::to_string(window)),
+                                "demand.generate.profile=[0.5, 1]",
+                                fmt_set("demand.generate.drain_limit", std::to_string(drain))};
+  o.insert(o.end(), extra.begin(), extra.end());
+  return load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-rush.toml", o);
+}
+
+TEST(RunMacro, ShortRushHourBooksAndTrajectoriesAgree) {
+  const ScenarioDef sc = short_rush(40, 120.0, 150.0);
+  TempDir tmp("lanefree-run");
+  RunOptions opt;
+  opt.out_dir = (tmp / "run").string();
+  const RunResult res = run_scenario(sc, opt);
+  const Csv m = read_csv(tmp / "run" / "macro.csv");
+  ASSERT_FALSE(m.rows.empty());
+  const std::string head = "t_start,t_end,on_roundabout,exited,mean_speed,flow_vph";
+  EXPECT_EQ(read_text(tmp / "run" / "macro.csv").rfind(head, 0), 0U);
+  EXPECT_EQ(m.header.size(), 11U + 12U + 12U);  // det_0..11 and max_queue_0..11
+
+  // samples tile the run: 60 s each, the last one ends with the run
+  const double t_end = res.simulated_seconds;
+  EXPECT_EQ(m.rows.size(), static_cast<std::size_t>(std::ceil(t_end / 60.0 - 1e-9)));
+  std::int64_t released = 0, exited = 0, entered = 0;
+  for (std::size_t i = 0; i < m.rows.size(); ++i) {
+    const auto& r = m.rows[i];
+    EXPECT_NEAR(std::stod(r[m.col("t_start")]), 60.0 * static_cast<double>(i), 1e-9);
+    const double te = std::stod(r[m.col("t_end")]);
+    EXPECT_NEAR(te, i + 1 == m.rows.size() ? t_end : 60.0 * static_cast<double>(i + 1), 1e-3);
+    released += std::stoll(r[m.col("released")]);
+    exited += std::stoll(r[m.col("exited")]);
+    entered += std::stoll(r[m.col("entered")]);
+    const std::string& v = r[m.col("mean_speed")];
+    if (!v.empty()) {
+      EXPECT_GE(std::stod(v), 0.0);
+      EXPECT_LE(std::stod(v), sc.params.vehicle.v_max);
+    }
+    EXPECT_GE(std::stod(r[m.col("flow_vph")]), 0.0);
+  }
+  EXPECT_EQ(released, 40);
+  EXPECT_EQ(exited, res.exited);
+  EXPECT_GE(entered, exited);
+  EXPECT_LE(entered, 40);
+
+  // on_roundabout and mean_speed of the first sample, recomputed from trajectories.csv
+  const Csv tr = read_csv(tmp / "run" / "trajectories.csv");
+  const std::size_t ct = tr.col("t"), cx = tr.col("x"), cy = tr.col("y"), cv = tr.col("v");
+  double ring_steps = 0.0, speed = 0.0;
+  for (const auto& r : tr.rows) {
+    if (std::stod(r[ct]) >= 60.0 - 1e-6) continue;
+    const double rad = std::hypot(std::stod(r[cx]), std::stod(r[cy]));
+    if (rad < sc.geometry.inner_radius || rad > sc.geometry.outer_radius) continue;
+    ring_steps += 1.0;
+    speed += std::stod(r[cv]);
+  }
+  ASSERT_GT(ring_steps, 0.0);
+  EXPECT_NEAR(std::stod(m.rows[0][m.col("on_roundabout")]), ring_steps / 600.0, 1e-3);
+  EXPECT_NEAR(std::stod(m.rows[0][m.col("mean_speed")]), speed / ring_steps, 1e-3);
+
+  // how it ended, in summary.json
+  const auto& d = res.summary.at("drain");
+  EXPECT_NEAR(d.at("last_release_s").get<double>(), sc.demand.last_release, 1e-12);
+  EXPECT_EQ(d.at("drain_limit_s").get<double>(), 150.0);
+  const std::string how = d.at("ended_by").get<std::string>();
+  if (how == "empty") {
+    EXPECT_FALSE(d.at("drain_limit_hit").get<bool>());
+    EXPECT_NEAR(d.at("drain_time_s").get<double>(), t_end - sc.demand.last_release, 1e-9);
+    EXPECT_EQ(res.exited, 40);
+  } else {
+    EXPECT_EQ(how, "drain_limit");
+    EXPECT_TRUE(d.at("drain_time_s").is_null());
+    EXPECT_NEAR(t_end, sc.demand.last_release + 150.0, 0.1 + 1e-9);
+  }
+  EXPECT_EQ(res.summary.at("macro").at("samples").get<std::size_t>(), m.rows.size());
+}
+
+TEST(RunMacro, DrainLimitEndsTheRunAndIsReported) {
+  // 5 s after the last release nobody can be out yet: the drain limit must stop the run
+  const ScenarioDef sc = short_rush(20, 30.0, 5.0, {"demand.generate.profile=[1]"});
+  TempDir tmp("lanefree-run");
+  RunOptions opt;
+  opt.out_dir = (tmp / "run").string();
+  opt.write_trajectories = false;
+  const RunResult res = run_scenario(sc, opt);
+  const auto& d = res.summary.at("drain");
+  EXPECT_EQ(d.at("ended_by").get<std::string>(), "drain_limit");
+  EXPECT_TRUE(d.at("drain_limit_hit").get<bool>());
+  EXPECT_TRUE(d.at("drain_time_s").is_null());
+  EXPECT_GT(d.at("on_network_at_end").get<int>(), 0);
+  EXPECT_GE(res.simulated_seconds, sc.demand.last_release + 5.0 - 1e-9);
+  EXPECT_LT(res.simulated_seconds, sc.demand.last_release + 5.0 + 0.1 + 1e-9);
+  EXPECT_LT(res.exited, 20);
+  // an explicit demand ends by its duration, without a drain limit
+  ScenarioDef plain = sc;
+  plain.demand.generate.reset();
+  plain.params.simulation.duration = 10.0;
+  opt.out_dir = (tmp / "plain").string();
+  const RunResult p = run_scenario(plain, opt);
+  EXPECT_EQ(p.summary.at("drain").at("ended_by").get<std::string>(), "duration");
+  EXPECT_TRUE(p.summary.at("drain").at("drain_limit_s").is_null());
+  EXPECT_FALSE(p.summary.at("drain").at("drain_limit_hit").get<bool>());
+}
+
+TEST(RunMacro, MacroCsvIsDeterministic) {
+  const ScenarioDef sc =
+      short_rush(15, 60.0, 20.0, {"demand.generate.profile=[1]", "output.macro_interval=10"});
+  TempDir tmp("lanefree-run");
+  RunOptions opt;
+  opt.write_trajectories = false;
+  opt.out_dir = (tmp / "a").string();
+  run_scenario(sc, opt);
+  opt.out_dir = (tmp / "b").string();
+  run_scenario(sc, opt);
+  const std::string a = read_text(tmp / "a" / "macro.csv");
+  EXPECT_GT(a.size(), 100U);
+  EXPECT_EQ(a, read_text(tmp / "b" / "macro.csv"));
+}
+
+}  // namespace
+}  // namespace lanefree
