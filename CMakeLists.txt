@@ -31,6 +31,17 @@ configure_file(src/lanefree/version.hpp.in ${CMAKE_BINARY_DIR}/generated/lanefre
 
 file(GLOB LANEFREE_SOURCES CONFIGURE_DEPENDS src/lanefree/*.cpp)
 add_library(lanefree_core STATIC ${LANEFREE_SOURCES})
+
+# replay.html's template, compiled into the library (lanefree::replay_template())
+set(LANEFREE_REPLAY_TEMPLATE ${CMAKE_SOURCE_DIR}/src/lanefree/replay_template.html)
+set(LANEFREE_REPLAY_TEMPLATE_CPP ${CMAKE_BINARY_DIR}/generated/lanefree/replay_template.cpp)
+add_custom_command(
+  OUTPUT ${LANEFREE_REPLAY_TEMPLATE_CPP}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${LANEFREE_REPLAY_TEMPLATE} -DOUTPUT=${LANEFREE_REPLAY_TEMPLATE_CPP}
+          -DSYMBOL=replay_template -DNAMESPACE=lanefree -P ${CMAKE_SOURCE_DIR}/cmake/embed_file.cmake
+  DEPENDS ${LANEFREE_REPLAY_TEMPLATE} ${CMAKE_SOURCE_DIR}/cmake/embed_file.cmake
+  COMMENT "Embedding replay_template.html")
+target_sources(lanefree_core PRIVATE ${LANEFREE_REPLAY_TEMPLATE_CPP})
 target_include_directories(lanefree_core PUBLIC src ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(lanefree_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json PkgConfig::TOMLPP Threads::Threads)
 
@@ -44,6 +55,15 @@ target_link_libraries(lanefree_tests PRIVATE lanefree_core GTest::gtest GTest::g
 target_compile_definitions(lanefree_tests PRIVATE LANEFREE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 include(GoogleTest)
 gtest_discover_tests(lanefree_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "LANEFREE_BIN=$<TARGET_FILE:lanefree>")
+
+# replay.html in a real browser (tests/browser; needs node, npm ci there, and /usr/bin/chromium);
+# not under the sanitizers, where the binary is slow and the browser is the same
+find_program(LANEFREE_NODE node)
+if(LANEFREE_NODE AND NOT LANEFREE_SANITIZE)
+  add_test(NAME BrowserReplay COMMAND ${LANEFREE_NODE} --test ${CMAKE_SOURCE_DIR}/tests/browser/replay.test.mjs)
+  set_tests_properties(BrowserReplay PROPERTIES LABELS browser TIMEOUT 180
+    ENVIRONMENT "LANEFREE_BIN=$<TARGET_FILE:lanefree>;LANEFREE_TEST_OUT=${CMAKE_BINARY_DIR}/test-output/browser")
+endif()
 
 if(LANEFREE_BENCH)
   find_package(benchmark REQUIRED)

@@ -1,10 +1,11 @@
 # lanefree: top-level entry points.
 #
-#   make deps        install missing Debian packages (scripts/install-deps.sh)
+#   make deps        install missing Debian packages (scripts/install-deps.sh) and the
+#                    browser test's npm packages (scripts/install-npm-deps.sh)
 #   make build       Release build in build/ (warnings are errors)
 #   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
 #   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
-#                    then the Python figure tests
+#                    then the Python figure tests and the browser test of replay.html
 #   make run         simulate $(SCENARIO) into $(OUT) and plot it
 #                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES_ARGS=--corridors]
 #   make bench       run the benchmarks of the Release build
@@ -27,7 +28,7 @@ BENCH_ARGS   ?=
 
 FORMAT_DIRS := src tests bench
 
-.PHONY: all deps build build-asan test test-cpp test-asan test-python run bench format \
+.PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run bench format \
         format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
@@ -37,6 +38,7 @@ all: build
 
 deps:
 	@bash scripts/install-deps.sh
+	@bash scripts/install-npm-deps.sh
 
 build: deps
 	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLANEFREE_WERROR=ON
@@ -48,9 +50,10 @@ build-asan: deps
 	ninja -C $(ASAN_DIR) -j $(JOBS)
 
 test: deps build build-asan
-	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS)
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE browser
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
 	$(PYTHON) -m unittest discover -s tests/figures
+	@$(MAKE) --no-print-directory test-browser
 
 # The pieces of `test`, each on its own (they do not rebuild).
 test-cpp:
@@ -61,6 +64,10 @@ test-asan:
 
 test-python:
 	$(PYTHON) -m unittest discover -s tests/figures
+
+# replay.html in Debian's chromium (tests/browser/replay.test.mjs, the ctest labelled browser)
+test-browser:
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -L browser
 
 run: deps build
 	./$(BUILD_DIR)/lanefree run $(SCENARIO) --out $(OUT)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages that building, testing and plotting lanefree need.
+# (The npm packages of the browser test: scripts/install-npm-deps.sh, which `make deps` runs next.)
 #
 # Idempotent: asks dpkg-query which of PACKAGES are missing and installs only those
 # (running `apt-get update` once first). Prints nothing when everything is present.
@@ -21,7 +22,14 @@ PACKAGES="
   libbenchmark-dev
   python3-numpy
   python3-matplotlib
+  chromium
+  fonts-dejavu-core
 "
+# the browser test (tests/browser) runs on node and npm: the machine's own Node.js when it
+# has one (it may not come from a Debian package), else Debian's
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  PACKAGES="$PACKAGES nodejs npm"
+fi
 
 # Recommended packages are left out to keep installs small; a package that needs its
 # recommends (fonts for a browser, say) should be listed above by name.

@@ -376,7 +376,8 @@ TEST_F(Cli, SmallRunWritesEveryFile) {
   const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.err;
   const fs::path run_dir = dir_ / "run";
-  for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json", "summary.json"})
+  for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json",
+                        "summary.json", "replay.html"})
     EXPECT_TRUE(fs::is_regular_file(run_dir / f)) << f;
   EXPECT_TRUE(leftovers(dir_.path()).empty());
 
@@ -473,6 +474,55 @@ TEST_F(Cli, NoTrajectoriesFlag) {
   EXPECT_TRUE(fs::exists(dir_ / "run" / "summary.json"));
 }
 
+TEST_F(Cli, NoReplayFlag) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  const Result r = run(dir_.path(), {"run", "small.toml", "--out", "run", "--no-replay"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "replay.html"));
+  EXPECT_TRUE(fs::exists(dir_ / "run" / "trajectories.csv"));
+  EXPECT_FALSE(contains(r.out, "replay.html")) << r.out;
+  // --no-trajectories alone still gives a replay
+  ASSERT_EQ(
+      run(dir_.path(), {"run", "small.toml", "--out", "run2", "--quiet", "--no-trajectories"}).rc,
+      0);
+  EXPECT_TRUE(fs::exists(dir_ / "run2" / "replay.html"));
+}
+
+TEST_F(Cli, ReplaySubcommand) {
+  write_text(dir_ / "small.toml", small_scenario(geometry_));
+  ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "run", "--quiet"}).rc, 0);
+  const std::string written = read_text(dir_ / "run" / "replay.html");
+  ASSERT_FALSE(written.empty());
+
+  // the default output replaces DIR/replay.html with the same bytes
+  fs::remove(dir_ / "run" / "replay.html");
+  Result r = run(dir_.path(), {"replay", "run"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "replay.html")) << r.out;
+  EXPECT_TRUE(contains(r.out, "frames")) << r.out;
+  EXPECT_TRUE(read_text(dir_ / "run" / "replay.html") == written);
+
+  r = run(dir_.path(), {"replay", "run/", "--out", "coarse.html", "--interval", "1"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_LT(read_text(dir_ / "coarse.html").size(), written.size());
+
+  // missing or bad input: exit 2, one message naming the file, no output
+  fs::remove(dir_ / "run" / "trajectories.csv");
+  r = run(dir_.path(), {"replay", "run", "--out", "x.html"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  EXPECT_TRUE(contains(r.err, "error: run/trajectories.csv: no such file")) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "x.html"));
+  r = run(dir_.path(), {"replay", "run", "--interval", "0.25"});
+  EXPECT_EQ(r.rc, 2);
+  r = run(dir_.path(), {"replay", "nowhere"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_TRUE(contains(r.err, "nowhere")) << r.err;
+  r = run(dir_.path(), {"replay"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_TRUE(leftovers(dir_.path()).empty());
+}
+
 TEST_F(Cli, DefaultRunDirectoryIsRunsSlashName) {
   write_text(dir_ / "small.toml", small_scenario(geometry_));
   const Result r = run(dir_.path(), {"run", "small.toml", "--quiet", "--no-trajectories"});
@@ -498,7 +548,8 @@ TEST_F(Cli, SameScenarioAndSeedGiveIdenticalFiles) {
   ASSERT_EQ(run(dir_.path(), {"run", "small.toml", "--out", "d", "--quiet", "--seed", "8"}).rc, 0);
   for (const char* other : {"b", "c"}) {
     SCOPED_TRACE(other);
-    for (const char* f : {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json"})
+    for (const char* f :
+         {"trajectories.csv", "trips.csv", "geometry.json", "corridors.json", "replay.html"})
       EXPECT_TRUE(read_text(dir_ / "a" / f) == read_text(dir_ / other / f)) << f << " differs";
     EXPECT_EQ(summary_without_timing(dir_ / "a" / "summary.json"),
               summary_without_timing(dir_ / other / "summary.json"));
@@ -542,7 +593,8 @@ TEST_F(Cli, RerunReplacesRunDirectoryCompletely) {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir_ / "run")) names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
-  EXPECT_EQ(names, (std::vector<std::string>{"corridors.json", "geometry.json", "summary.json", "trips.csv"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"corridors.json", "geometry.json", "replay.html",
+                                             "summary.json", "trips.csv"}));
   EXPECT_TRUE(leftovers(dir_.path()).empty());
 }
 

@@ -445,6 +445,34 @@ TEST(ScenarioIo, ValuesOutOfRange) {
   }
 }
 
+// replay frames are every k-th step, so the interval must be a whole number of steps
+TEST(ScenarioIo, ReplayIntervalIsAMultipleOfDt) {
+  EXPECT_EQ(parse_scenario(base(), "ok.toml").params.output.replay_interval, 0.2);
+  EXPECT_EQ(parse_scenario(base() + "[output]\nreplay_interval = 0.5\n", "ok.toml")
+                .params.output.replay_interval,
+            0.5);
+  EXPECT_EQ(parse_scenario(base() + "[output]\nreplay_interval = 0.1\n", "ok.toml")
+                .params.output.replay_interval,
+            0.1);
+  EXPECT_EQ(parse_scenario(base() + "[simulation]\ndt = 0.05\n[output]\nreplay_interval = 0.15\n",
+                           "ok.toml")
+                .params.output.replay_interval,
+            0.15);
+  for (const char* bad : {"0.25", "0", "-0.2", "0.05"}) {
+    SCOPED_TRACE(bad);
+    expect_parts(error_of(base() + "[output]\nreplay_interval = " + bad + "\n"),
+                 {"bad.toml:11:19: key 'output.replay_interval': expected a positive multiple of "
+                  "simulation.dt = 0.1",
+                  std::string("got ") + bad});
+  }
+  // a --set of dt that breaks the file's interval is named
+  expect_parts(error_of(base() + "[output]\nreplay_interval = 0.2\n", {"simulation.dt=0.15"}),
+               {"--set simulation.dt: key 'output.replay_interval': expected a positive multiple "
+                "of simulation.dt = 0.15"});
+  expect_parts(error_of(base(), {"output.replay_interval=true"}),
+               {"--set output.replay_interval", "expected a number"});
+}
+
 TEST(ScenarioIo, CrossFieldConstraintWithDefaultPointsAtTheOtherKey) {
   // v_star keeps its default 12, the file lowers v_max below it
   expect_parts(error_of(base() + "[vehicle]\nv_max = 10\n"),

@@ -1,4 +1,4 @@
-// lanefree command-line interface: run, check.
+// lanefree command-line interface: run, check, replay.
 #include <unistd.h>
 
 #include <atomic>
@@ -6,12 +6,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "lanefree/replay.hpp"
 #include "lanefree/run.hpp"
 #include "lanefree/scenario_io.hpp"
 #include "lanefree/simulation.hpp"
@@ -26,7 +28,7 @@ void on_signal(int) { g_cancel.store(true); }
 constexpr int kExitBadInput = 2;
 constexpr int kExitAuditFailed = 3;
 
-void print_audit(const lanefree::RunResult& r, const std::string& out_dir) {
+void print_audit(const lanefree::RunResult& r, const std::string& out_dir, bool replay) {
   const lanefree::Audit& a = r.audit;
   fmt::print("audit: {}\n", lanefree::audit_passed(a) ? "PASSED" : "FAILED");
   fmt::print("  trips {} exited {} unfinished {} wrong exits {}\n", r.trips, r.exited, a.unfinished, a.wrong_exits);
@@ -38,7 +40,9 @@ void print_audit(const lanefree::RunResult& r, const std::string& out_dir) {
              a.steer_limit_hits, a.speed_cap_hits, a.boundary_active, a.bounds_crossed);
   fmt::print("simulated {:.1f} s in {:.2f} s wall ({:.1f}x real time)\n", r.simulated_seconds, r.wall_seconds,
              r.wall_seconds > 0 ? r.simulated_seconds / r.wall_seconds : 0.0);
-  fmt::print("outputs: {}/ (trajectories.csv trips.csv geometry.json corridors.json summary.json)\n", out_dir);
+  fmt::print(
+      "outputs: {}/ (trajectories.csv trips.csv geometry.json corridors.json summary.json{})\n",
+      out_dir, replay ? " replay.html" : "");
 }
 
 }  // namespace
@@ -63,12 +67,26 @@ int main(int argc, char** argv) {
   run->add_flag("--quiet", quiet, "no progress and no audit print-out");
   run->add_flag("--strict", strict, "exit with code 3 when the audit fails");
   run->add_flag("--no-trajectories", no_traj, "do not write trajectories.csv");
+  bool no_replay = false;
+  run->add_flag("--no-replay", no_replay, "do not write replay.html");
 
   std::string check_path;
   std::vector<std::string> check_sets;
   auto* check = app.add_subcommand("check", "validate a scenario file and describe it");
   check->add_option("scenario", check_path, "scenario file (TOML)")->required();
   check->add_option("--set", check_sets, "override a parameter: dotted.key=value (repeatable)")->allow_extra_args(false);
+
+  std::string replay_dir;
+  std::string replay_out;
+  std::optional<double> replay_interval;
+  auto* replay = app.add_subcommand("replay", "write replay.html for an existing run directory");
+  replay
+      ->add_option("dir", replay_dir, "run directory (geometry.json, trips.csv, trajectories.csv)")
+      ->required();
+  replay->add_option("--out", replay_out, "output file (default DIR/replay.html)");
+  replay->add_option(
+      "--interval", replay_interval,
+      "s between frames, a multiple of dt (default: the run's output.replay_interval)");
 
   try {
     app.parse(argc, argv);
@@ -92,6 +110,24 @@ int main(int argc, char** argv) {
     } catch (const lanefree::ScenarioError& e) {
       std::cerr << "error: " << e.what() << "\n";
       return kExitBadInput;
+    }
+  }
+
+  if (replay->parsed()) {
+    const std::string out = replay_out.empty()
+                                ? (std::filesystem::path(replay_dir) / "replay.html").string()
+                                : replay_out;
+    try {
+      const lanefree::ReplayStats st = lanefree::write_replay(replay_dir, out, replay_interval);
+      fmt::print("{}: {} frames, {} vehicle-frames, {:.1f} MB\n", out, st.frames, st.vehicle_frames,
+                 static_cast<double>(st.bytes) / 1e6);
+      return 0;
+    } catch (const lanefree::ReplayError& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      return kExitBadInput;
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      return 1;
     }
   }
 
@@ -119,6 +155,7 @@ int main(int argc, char** argv) {
   opt.out_dir = out_dir;
   opt.cancel = &g_cancel;
   opt.write_trajectories = !no_traj;
+  opt.write_replay = !no_replay;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   double last_line = -1e9;
   if (!quiet) {
@@ -146,7 +183,7 @@ int main(int argc, char** argv) {
     std::cerr << "interrupted: nothing written to " << out_dir << "\n";
     return 130;
   }
-  if (!quiet) print_audit(res, out_dir);
+  if (!quiet) print_audit(res, out_dir, !no_replay);
   if (strict && !lanefree::audit_passed(res.audit)) return kExitAuditFailed;
   return 0;
 }

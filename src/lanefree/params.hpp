@@ -165,6 +165,12 @@ struct SafetyParams {
   double circular_threshold_deg = 10.0;
 };
 
+// [output] what the run directory holds besides the fixed files
+struct OutputParams {
+  // s, time between two frames of replay.html; a multiple of simulation.dt
+  double replay_interval = 0.2;
+};
+
 // [[demand.vehicles]]
 struct VehicleDemand {
   double release_time = 0.0;  // s
@@ -190,6 +196,7 @@ struct Params {
   SafetyParams safety;
   PolicyParams policy;
   ReleaseParams release;
+  OutputParams output;
 };
 
 struct ScenarioDef {

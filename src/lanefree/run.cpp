@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "lanefree/replay.hpp"
 #include "lanefree/scenario_io.hpp"
 #include "lanefree/version.hpp"
 
@@ -154,6 +155,10 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
     std::setvbuf(traj, nullptr, _IOFBF, 1 << 20);
     std::fputs("t,id,x,y,theta,v,F,delta,phase,s_d,in_corridor,offroad,v_desired,conflict,conflict_with\n", traj);
   }
+  std::optional<ReplayRecorder> replay;
+  if (opt.write_replay)
+    replay.emplace(scenario.params.simulation.dt, scenario.params.output.replay_interval,
+                   replay_extent(geometry_to_json(scenario)));
   RunResult res;
   std::vector<Row> rows;
   fmt::memory_buffer buf;
@@ -165,7 +170,9 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
       break;
     }
     const double t = sim.time();
+    const std::int64_t step = sim.state().step;
     sim.step(rows);
+    if (replay) replay->record(step, rows);
     if (traj) {
       buf.clear();
       for (const Row& r : rows)
@@ -219,6 +226,12 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   out["timing"] = {{"wall_time_s", res.wall_seconds},
                    {"real_time_factor", res.wall_seconds > 0 ? res.simulated_seconds / res.wall_seconds : 0.0}};
   write_text(dir.path() / "summary.json", out.dump(2) + "\n");
+  if (replay) {
+    ReplayInfo info{scenario.name, kVersion, geometry_to_json(scenario), {}, std::nullopt};
+    for (const Trip& t : sim.trips()) info.trips.push_back({t.origin, t.destination});
+    if (fs::exists(dir.path() / "macro.csv")) info.macro = read_macro_csv(dir.path() / "macro.csv");
+    write_text(dir.path() / "replay.html", replay_html(info, *replay));
+  }
   dir.commit();
   return res;
 }

@@ -1,5 +1,6 @@
 // Running a scenario to completion and writing its run directory atomically:
-// trajectories.csv, trips.csv, geometry.json, corridors.json, summary.json.
+// trajectories.csv, trips.csv, geometry.json, corridors.json, summary.json,
+// replay.html.
 // Column and key meanings are documented in docs/outputs.md.
 #pragma once
 
@@ -17,6 +18,7 @@ namespace lanefree {
 struct RunOptions {
   std::string out_dir;                          // final run directory
   bool write_trajectories = true;
+  bool write_replay = true;  // replay.html (recorded whether or not trajectories are)
   const std::atomic<bool>* cancel = nullptr;    // set asynchronously to abandon the run
   // progress callback: (simulated time, duration, vehicles on the network)
   std::function<void(double, double, size_t)> progress;

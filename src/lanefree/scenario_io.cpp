@@ -150,6 +150,11 @@ void release_fields(P& p, F& f) {
 }
 
 template <class P, class F>
+void output_fields(P& p, F& f) {
+  f("replay_interval", p.replay_interval);
+}
+
+template <class P, class F>
 void safety_fields(P& p, F& f) {
   f("w_th", p.w_th);
   f("D_s", p.D_s);
@@ -178,6 +183,7 @@ void param_sections(P& p, F& f) {
   f.table("safety", [&](auto& g) { safety_fields(p.safety, g); });
   f.table("policy", [&](auto& g) { policy_fields(p.policy, g); });
   f.table("release", [&](auto& g) { release_fields(p.release, g); });
+  f.table("output", [&](auto& g) { output_fields(p.output, g); });
 }
 
 template <class P, class F>
@@ -737,6 +743,14 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
   c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
   c.non_negative("release.clear_distance", p.release.clear_distance);
+
+  // replay frames are taken every k-th step
+  const double ri = p.output.replay_interval;
+  const double steps = std::round(ri / s.dt);
+  c.require(steps >= 1.0 && std::abs(steps * s.dt - ri) <= 1e-9 * std::max(1.0, ri),
+            "output.replay_interval", ri,
+            fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
+            {"output.replay_interval", "simulation.dt"});
 }
 
 double wrap_deg(double a) {
