@@ -30,6 +30,7 @@
 #endif
 
 #include "lanefree/math.hpp"
+#include "lanefree/replay.hpp"
 
 namespace lanefree {
 namespace {
@@ -745,10 +746,8 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.non_negative("release.clear_distance", p.release.clear_distance);
 
   // replay frames are taken every k-th step
-  const double ri = p.output.replay_interval;
-  const double steps = std::round(ri / s.dt);
-  c.require(steps >= 1.0 && std::abs(steps * s.dt - ri) <= 1e-9 * std::max(1.0, ri),
-            "output.replay_interval", ri,
+  c.require(replay_interval_steps(s.dt, p.output.replay_interval).has_value(),
+            "output.replay_interval", p.output.replay_interval,
             fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
             {"output.replay_interval", "simulation.dt"});
 }
