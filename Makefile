@@ -1,10 +1,11 @@
 # lanefree: top-level entry points.
 #
-#   make deps        install missing Debian packages (scripts/install-deps.sh)
+#   make deps        install missing Debian packages (scripts/install-deps.sh) and the
+#                    browser test's npm packages (scripts/install-npm-deps.sh)
 #   make build       Release build in build/ (warnings are errors)
 #   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
 #   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
-#                    then the Python figure tests
+#                    then the Python figure tests and the browser test of replay.html
 #   make run         simulate $(SCENARIO) (default: the rush hour, scenarios/etoile-rush.toml)
 #                    into $(OUT), draw its macroscopic figures, print the headline numbers
 #                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES=micro|macro|both]
@@ -44,8 +45,8 @@ COMPARE_OUT    ?= runs/compare
 
 FORMAT_DIRS := src tests bench
 
-.PHONY: all deps build build-asan test test-cpp test-asan test-python run verify compare bench \
-        format format-check clean
+.PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify compare \
+        bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -54,6 +55,7 @@ all: build
 
 deps:
 	@bash scripts/install-deps.sh
+	@bash scripts/install-npm-deps.sh
 
 build: deps
 	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLANEFREE_WERROR=ON
@@ -65,9 +67,10 @@ build-asan: deps
 	ninja -C $(ASAN_DIR) -j $(JOBS)
 
 test: deps build build-asan
-	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS)
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE browser
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
 	$(PYTHON) -m unittest discover -s tests/figures
+	@$(MAKE) --no-print-directory test-browser
 
 # The pieces of `test`, each on its own (they do not rebuild).
 test-cpp:
@@ -78,6 +81,10 @@ test-asan:
 
 test-python:
 	$(PYTHON) -m unittest discover -s tests/figures
+
+# replay.html in Debian's chromium (tests/browser/replay.test.mjs, the ctest labelled browser)
+test-browser:
+	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -L browser
 
 run: deps build
 	./$(BUILD_DIR)/lanefree run $(SCENARIO) --out $(OUT) $(RUN_ARGS)

@@ -205,9 +205,11 @@ struct DemandDef {
   double last_release = 0.0;  // s, latest release_time of all vehicles
 };
 
-// [output] measurements written next to the trajectories
+// [output] measurements and files of the run directory besides the fixed ones
 struct OutputParams {
   double macro_interval = 60.0;  // s, sample length of macro.csv (a multiple of simulation.dt)
+  // s, time between two frames of replay.html; a multiple of simulation.dt
+  double replay_interval = 0.2;
 };
 
 struct Params {

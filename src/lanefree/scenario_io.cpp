@@ -31,6 +31,7 @@
 
 #include "lanefree/demand.hpp"
 #include "lanefree/math.hpp"
+#include "lanefree/replay.hpp"
 
 namespace lanefree {
 namespace {
@@ -170,6 +171,7 @@ void safety_fields(P& p, F& f) {
 template <class P, class F>
 void output_fields(P& p, F& f) {
   f("macro_interval", p.macro_interval);
+  f("replay_interval", p.replay_interval);
 }
 
 // the parameter sections of the root table, in file order
@@ -759,6 +761,12 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
             "output.macro_interval", p.output.macro_interval,
             fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
             {"output.macro_interval", "simulation.dt"});
+
+  // replay frames are taken every k-th step
+  c.require(replay_interval_steps(s.dt, p.output.replay_interval).has_value(),
+            "output.replay_interval", p.output.replay_interval,
+            fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
+            {"output.replay_interval", "simulation.dt"});
 }
 
 double wrap_deg(double a) {
