@@ -15,6 +15,7 @@
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
+#include "lanefree/spatial_grid.hpp"
 #include "lanefree/vehicle_model.hpp"
 
 namespace lanefree {
@@ -471,6 +472,62 @@ TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
   // standing still, the steering command is no guide: the arc is not used
   ego.v = 0.0;
   EXPECT_EQ(limit(ego, {ob}, false).kind, ConflictKind::None);
+}
+
+// ---------------------------------------------------------------- contact guard (D21)
+
+std::vector<int> contacts(const std::vector<VehicleState>& s, const std::vector<Control>& u, double clearance = 0.05) {
+  std::vector<double> x, y;
+  for (const VehicleState& v : s) {
+    x.push_back(v.x);
+    y.push_back(v.y);
+  }
+  SpatialGrid grid(200.0, 20.0);
+  grid.build(x, y);
+  return predicted_contacts(s, u, grid, VehicleParams{}, 0.1, 5, clearance, {});
+}
+
+TEST(ContactGuard, HeadOnVehiclesAreBothFlagged) {
+  // fronts 2 m apart, closing at 10 m/s: contact within the 0.5 s horizon
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 5.0}, {10.4, 0.0, kPi, 5.0}};
+  const std::vector<int> hit = contacts(s, {{0.0, 0.0}, {0.0, 0.0}});
+  EXPECT_EQ(hit[0], 1);
+  EXPECT_EQ(hit[1], 0);
+}
+
+TEST(ContactGuard, FollowerClosingOnAStandingBodyIsFlaggedNotTheOther) {
+  // 2 m of gap at 10 m/s; the standing vehicle is never flagged
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 10.0}, {6.2, 0.0, 0.0, 0.0}};
+  const std::vector<int> hit = contacts(s, {{0.0, 0.0}, {0.0, 0.0}});
+  EXPECT_EQ(hit[0], 1);
+  EXPECT_EQ(hit[1], -1);
+  // braking at F_min it stops in 12.5 m, but the horizon only asks for 0.5 s of motion
+  // at the commanded F: with the gap at 6 m the same command is clear
+  const std::vector<VehicleState> far{{0.0, 0.0, 0.0, 10.0}, {10.2, 0.0, 0.0, 0.0}};
+  EXPECT_EQ(contacts(far, {{-4.0, 0.0}, {0.0, 0.0}})[0], -1);
+}
+
+TEST(ContactGuard, ParallelNeighboursAreClear) {
+  // side by side 0.3 m apart, same speed and heading
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 8.0}, {0.5, 2.0, 0.0, 8.0}};
+  const std::vector<int> hit = contacts(s, {{0.0, 0.0}, {0.0, 0.0}});
+  EXPECT_EQ(hit[0], -1);
+  EXPECT_EQ(hit[1], -1);
+}
+
+TEST(ContactGuard, SteeringIntoANeighbourIsFlagged) {
+  // the same pair, the lower one steering left into the other at full lock
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 8.0}, {0.5, 2.0, 0.0, 8.0}};
+  const std::vector<int> hit = contacts(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}});
+  EXPECT_EQ(hit[0], 1);
+}
+
+TEST(ContactGuard, ClearanceIsRespected) {
+  // a standing body 3 cm ahead of a vehicle creeping at 0.2 m/s: flagged with 5 cm
+  // of clearance, not when no clearance is asked and the creep stops short
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 0.2}, {4.23, 0.0, 0.0, 0.0}};
+  EXPECT_EQ(contacts(s, {{-4.0, 0.0}, {0.0, 0.0}}, 0.05)[0], 1);
+  EXPECT_EQ(contacts(s, {{-4.0, 0.0}, {0.0, 0.0}}, 0.0)[0], -1);
 }
 
 TEST(SafetyLimit, NoObstaclesNoLimit) {

@@ -377,8 +377,10 @@ void read_trajectories(const fs::path& path, std::size_t trips, ReplayRecorder& 
         r.conflict = 1;
       else if (cf == "leader")
         r.conflict = 2;
+      else if (cf == "contact")
+        r.conflict = 3;
       else
-        csv.wrong(*c_cf, "none, cross or leader");
+        csv.wrong(*c_cf, "none, cross, leader or contact");
     }
     rec.add(step, r);
   }
@@ -505,7 +507,7 @@ std::string replay_html(const ReplayInfo& info, const ReplayRecorder& rec) {
   nlohmann::json phases = nlohmann::json::array();
   for (int p = 0; p < 5; ++p) phases.push_back(to_string(static_cast<Phase>(p)));
   doc["phases"] = phases;
-  doc["conflicts"] = {"none", "cross", "leader"};
+  doc["conflicts"] = {"none", "cross", "leader", "contact"};
   const bool wide_ids = info.trips.size() > 65536;
   nlohmann::json arrays;
   arrays["offsets"] = typed_array("u32", rec.offsets());

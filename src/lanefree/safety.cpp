@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "lanefree/collision.hpp"
 #include "lanefree/geometry.hpp"
 
 namespace lanefree {
@@ -213,6 +214,54 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   if (f_stop < 0.5 * vp.F_min) fs = std::min(fs, f_stop);
   res.F_s = fs;
   return res;
+}
+
+std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::span<const Control> commands,
+                                    const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
+                                    double clearance, std::span<const size_t> which) {
+  const size_t n = states.size();
+  std::vector<int> hit(n, -1);
+  if (steps <= 0) return hit;
+  const size_t ks = static_cast<size_t>(steps);
+  std::vector<Body> path(n * ks);
+  for (size_t i = 0; i < n; ++i) {
+    VehicleState s = states[i];
+    for (size_t k = 0; k < ks; ++k) {
+      s = step_exact(s, commands[i], vp.length, dt, nullptr);
+      path[i * ks + k] = {{s.x, s.y}, s.theta, vp.length, vp.width};
+    }
+  }
+  auto grown = [&](const Body& b) {
+    return Body{b.p - clearance * unit(b.theta), b.theta, b.length + 2.0 * clearance, b.width + 2.0 * clearance};
+  };
+  auto body_now = [&](size_t i) { return Body{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width}; };
+  const double reach = no_collision_distance(vp.length, vp.width) + 2.0 * clearance + 2.0 * vp.v_max * steps * dt;
+  std::vector<int> near;
+  auto check = [&](size_t i) {
+    if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
+    grid.query(states[i].x, states[i].y, reach, near);
+    const Body now_i = body_now(i);
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j == i) continue;
+      const Body now_j = body_now(j);
+      if (bodies_overlap(now_i, now_j)) continue;
+      const Body grown_now_j = grown(now_j);
+      for (size_t k = 0; k < ks; ++k) {
+        const Body& bi = path[i * ks + k];
+        if (bodies_overlap(bi, grown_now_j) || bodies_overlap(bi, grown(path[j * ks + k]))) {
+          hit[i] = jj;
+          return;
+        }
+      }
+    }
+  };
+  if (which.empty()) {
+    for (size_t i = 0; i < n; ++i) check(i);
+  } else {
+    for (size_t i : which) check(i);
+  }
+  return hit;
 }
 
 }  // namespace lanefree

@@ -3,9 +3,12 @@
 #pragma once
 
 #include <span>
+#include <vector>
 
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
+#include "lanefree/spatial_grid.hpp"
+#include "lanefree/vehicle_model.hpp"
 
 namespace lanefree {
 
@@ -42,5 +45,17 @@ int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]);
 // `rotating_priority` decides who yields at a crossing (decisions.md D16).
 SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
                           const VehicleParams& vp, bool ring, double outer_radius, bool rotating_priority);
+
+// Contact guard (decisions.md D21): every vehicle's commands are rolled forward
+// `steps` sampling periods with (8), everybody else doing the same. For each
+// vehicle in `which` (all when empty) that moves or is about to, the index of a
+// vehicle whose body its own would come within `clearance` of (where that one
+// is now, or where it will be at the same step), else -1. Pairs already in
+// contact are skipped (the audit has them). `grid` indexes the current
+// reference points; neighbours are looked up within the distance two bodies
+// can close over the horizon.
+std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::span<const Control> commands,
+                                    const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
+                                    double clearance, std::span<const size_t> which);
 
 }  // namespace lanefree

@@ -772,60 +772,28 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
 
 void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
                                 const std::vector<size_t>& only) {
-  // last line of defence (decisions.md D21): every vehicle's commands are rolled
-  // forward over a short horizon, everybody else doing the same; a vehicle whose
-  // body would come within kClear of another's brakes at F_min this step
+  // last line of defence (decisions.md D21): a vehicle whose commands would bring
+  // its body within 5 cm of another's over the horizon brakes at F_min this step
   const Model& m = *model_;
   const VehicleParams& vp = m.params().vehicle;
   const double dt = m.params().simulation.dt;
   const double horizon = m.params().safety.guard_horizon;
   if (horizon <= 0.0) return;
   const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
-  const size_t n = state_.size();
   constexpr double kClear = 0.05;  // m
-  // predicted bodies, step by step
-  std::vector<Body> path(n * static_cast<size_t>(steps));
+  const size_t n = state_.size();
+  std::vector<VehicleState> states(n);
+  std::vector<Control> commands(n);
   for (size_t i = 0; i < n; ++i) {
-    VehicleState s{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]};
-    for (int k = 0; k < steps; ++k) {
-      s = step_exact(s, {newF[i], newDelta[i]}, vp.length, dt, nullptr);
-      path[i * static_cast<size_t>(steps) + static_cast<size_t>(k)] = {{s.x, s.y}, s.theta, vp.length, vp.width};
-    }
+    states[i] = {state_.x[i], state_.y[i], state_.theta[i], state_.v[i]};
+    commands[i] = {newF[i], newDelta[i]};
   }
-  auto grown = [&](const Body& b) {
-    return Body{b.p - kClear * unit(b.theta), b.theta, b.length + 2.0 * kClear, b.width + 2.0 * kClear};
-  };
-  std::vector<int> brake(n, -1);  // index of the vehicle it would touch
-  std::vector<int> near;
-  const double reach_base = no_collision_distance(vp.length, vp.width) + 2.0 * kClear;
-  std::vector<size_t> all;
-  if (only.empty()) {
-    all.resize(n);
-    std::iota(all.begin(), all.end(), size_t{0});
-  }
-  for (size_t i : only.empty() ? all : only) {
-    if (state_.v[i] <= 0.0 && newF[i] <= 0.0) continue;  // standing and staying put
-    grid_.query(state_.x[i], state_.y[i], reach_base + 2.0 * vp.v_max * horizon, near);
-    const Body now_i{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
-    for (int jj : near) {
-      const size_t j = static_cast<size_t>(jj);
-      if (j == i) continue;
-      const Body now_j{{state_.x[j], state_.y[j]}, state_.theta[j], vp.length, vp.width};
-      if (bodies_overlap(now_i, now_j)) continue;  // already in contact: the audit has it
-      for (int k = 0; k < steps && brake[i] < 0; ++k) {
-        const Body& bi = path[i * static_cast<size_t>(steps) + static_cast<size_t>(k)];
-        const Body& bj = path[j * static_cast<size_t>(steps) + static_cast<size_t>(k)];
-        // i moving into where j is now, or both into each other
-        if (bodies_overlap(bi, grown(now_j)) || bodies_overlap(bi, grown(bj))) brake[i] = jj;
-      }
-      if (brake[i] >= 0) break;
-    }
-  }
+  const std::vector<int> hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
   for (size_t i = 0; i < n; ++i)
-    if (brake[i] >= 0 && newF[i] > vp.F_min) {
+    if (hit[i] >= 0 && newF[i] > vp.F_min) {
       newF[i] = vp.F_min;
       state_.conflict[i] = kContactConflict;
-      state_.conflict_with[i] = trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(brake[i])])].id;
+      state_.conflict_with[i] = trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(hit[i])])].id;
       ++audit_.contact_guard_brakes;
     }
 }
