@@ -207,6 +207,9 @@ TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {
   EXPECT_GT(a.max_speed, sc.params.speed.v_star) << "nudged above v*";
   EXPECT_LT(a.max_speed, sc.params.vehicle.v_max);
   EXPECT_EQ(a.numerical_issues, 0);
+  // the last-resort stages stay idle in light traffic (decisions.md D20, D21)
+  EXPECT_EQ(a.deadlock_releases, 0);
+  EXPECT_EQ(a.contact_guard_brakes, 0);
 }
 
 }  // namespace
