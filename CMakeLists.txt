@@ -26,6 +26,7 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 
 configure_file(src/lanefree/version.hpp.in ${CMAKE_BINARY_DIR}/generated/lanefree/version.hpp @ONLY)
 
@@ -43,7 +44,8 @@ add_custom_command(
   COMMENT "Embedding replay_template.html")
 target_sources(lanefree_core PRIVATE ${LANEFREE_REPLAY_TEMPLATE_CPP})
 target_include_directories(lanefree_core PUBLIC src ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(lanefree_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json PkgConfig::TOMLPP Threads::Threads)
+target_link_libraries(lanefree_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json PkgConfig::TOMLPP Threads::Threads
+                      ZLIB::ZLIB)
 
 add_executable(lanefree src/cli/main.cpp)
 target_link_libraries(lanefree PRIVATE lanefree_core CLI11::CLI11)

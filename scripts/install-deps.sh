@@ -20,6 +20,7 @@ PACKAGES="
   libgtest-dev
   libgmock-dev
   libbenchmark-dev
+  zlib1g-dev
   python3-numpy
   python3-matplotlib
   chromium

@@ -3,6 +3,7 @@
 #include "lanefree/replay.hpp"
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <cstdint>
@@ -73,12 +74,25 @@ std::string base64_decode(const std::string& s) {
   return out;
 }
 
+// a zlib stream inflated
+std::string inflated(const std::string& z, std::size_t size) {
+  std::string out(size, '\0');
+  uLongf n = size;
+  const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &n,
+                            reinterpret_cast<const Bytef*>(z.data()), z.size());
+  EXPECT_EQ(rc, Z_OK) << "not a zlib stream of " << size << " bytes";
+  out.resize(n);
+  return out;
+}
+
 // one typed array of the replay, as signed 64-bit values
 std::vector<std::int64_t> decoded(const nlohmann::json& doc, const std::string& name) {
   const auto& a = doc.at("arrays").at(name);
   const std::string type = a.at("type").get<std::string>();
-  const std::string bytes = base64_decode(a.at("base64").get<std::string>());
   const std::size_t size = type == "u8" ? 1 : type == "u32" ? 4 : 2;
+  EXPECT_EQ(a.at("encoding"), "deflate") << name;
+  const std::string bytes = inflated(base64_decode(a.at("base64").get<std::string>()),
+                                     a.at("length").get<std::size_t>() * size);
   EXPECT_EQ(bytes.size(), a.at("length").get<std::size_t>() * size) << name;
   std::vector<std::int64_t> out;
   for (std::size_t i = 0; i + size <= bytes.size(); i += size) {
@@ -226,7 +240,7 @@ TEST(ReplayHtml, DataRoundTrips) {
   const nlohmann::json doc = embedded_data(html);
   ASSERT_TRUE(doc.is_object());
   EXPECT_EQ(doc.at("format"), "lanefree-replay");
-  EXPECT_EQ(doc.at("format_version"), 1);
+  EXPECT_EQ(doc.at("format_version"), 2);
   EXPECT_EQ(doc.at("scenario"), "two-arm");
   EXPECT_EQ(doc.at("lanefree_version"), "9.9.9");
   EXPECT_EQ(doc.at("geometry"), two_branch_geometry());

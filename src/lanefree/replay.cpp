@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <array>
@@ -88,6 +89,8 @@ T clamp_to(std::int64_t v) {
 // ---------------------------------------------------------------------------
 // encoding
 
+constexpr int kZlibLevel = 6;
+
 template <class T>
 std::string little_endian_bytes(const std::vector<T>& values) {
   std::string out;
@@ -128,10 +131,42 @@ std::string base64(std::string_view bytes) {
   return out;
 }
 
+// a zlib stream (RFC 1950, what DecompressionStream('deflate') reads) at a fixed level: no
+// time or OS in it, so the same bytes (and zlib) give the same stream
+std::string zlib_compress(std::string_view bytes) {
+  z_stream z{};
+  if (deflateInit2(&z, kZlibLevel, Z_DEFLATED, 15, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+    throw std::runtime_error("zlib: deflateInit2 failed");
+  std::string out;
+  std::array<char, 1 << 16> buf{};
+  constexpr std::size_t kChunk = 1U << 30;  // avail_in is 32 bits
+  std::size_t pos = 0;
+  int rc = Z_OK;
+  while (rc == Z_OK) {
+    if (z.avail_in == 0 && pos < bytes.size()) {
+      const std::size_t n = std::min(kChunk, bytes.size() - pos);
+      // zlib's input is not const but is only read
+      z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data() + pos));
+      z.avail_in = static_cast<uInt>(n);
+      pos += n;
+    }
+    z.next_out = reinterpret_cast<Bytef*>(buf.data());
+    z.avail_out = static_cast<uInt>(buf.size());
+    rc = deflate(&z, pos < bytes.size() ? Z_NO_FLUSH : Z_FINISH);
+    out.append(buf.data(), buf.size() - z.avail_out);
+    if (rc == Z_BUF_ERROR) rc = Z_OK;  // no progress possible this round: more input or output
+  }
+  deflateEnd(&z);
+  if (rc != Z_STREAM_END) throw std::runtime_error("zlib: deflate failed");
+  return out;
+}
+
 template <class T>
 nlohmann::json typed_array(const char* type, const std::vector<T>& values) {
-  return {
-      {"type", type}, {"length", values.size()}, {"base64", base64(little_endian_bytes(values))}};
+  return {{"type", type},
+          {"length", values.size()},
+          {"encoding", "deflate"},
+          {"base64", base64(zlib_compress(little_endian_bytes(values)))}};
 }
 
 // JSON inside <script>: no "</script>" or "<!--" can come out of user text
@@ -486,7 +521,7 @@ void ReplayRecorder::add(std::int64_t step, const ReplayRow& r) {
 std::string replay_html(const ReplayInfo& info, const ReplayRecorder& rec) {
   nlohmann::json doc;
   doc["format"] = "lanefree-replay";
-  doc["format_version"] = 1;
+  doc["format_version"] = 2;
   doc["scenario"] = info.scenario;
   doc["lanefree_version"] = info.lanefree_version;
   doc["geometry"] = info.geometry;

@@ -1,7 +1,7 @@
 // replay.html: a self-contained animated replay of a run, for any browser.
 // Frames are the Rows of every interval_steps-th step, quantised into typed
-// arrays and embedded base64 into an HTML template that is compiled into the
-// binary. The layout is documented in docs/outputs.md ("replay.html").
+// arrays, deflated (zlib) and embedded base64 into an HTML template that is
+// compiled into the binary. The layout is documented in docs/outputs.md ("replay.html").
 #pragma once
 
 #include <cstdint>
