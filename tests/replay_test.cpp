@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -99,9 +100,29 @@ std::vector<std::int64_t> decoded(const nlohmann::json& doc, const std::string& 
     std::uint64_t u = 0;
     for (std::size_t k = 0; k < size; ++k)
       u |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes[i + k])) << (8 * k);
-    std::int64_t v = static_cast<std::int64_t>(u);
-    if (type == "i16" && u >= 0x8000U) v -= 0x10000;
-    out.push_back(v);
+    out.push_back(static_cast<std::int64_t>(u));
+  }
+  if (a.contains("delta")) {
+    // each row is the change from the same vehicle's row in the frame before, modulo 2^16
+    EXPECT_EQ(a.at("delta"), "vehicle") << name;
+    EXPECT_EQ(size, 2U) << name;
+    const auto off = decoded(doc, "offsets");
+    const auto ids = decoded(doc, "id");
+    std::map<std::int64_t, std::pair<std::int64_t, std::size_t>> last;  // id -> frame, row
+    for (std::size_t f = 0; f + 1 < off.size(); ++f) {
+      for (auto r = static_cast<std::size_t>(off[f]); r < static_cast<std::size_t>(off[f + 1]);
+           ++r) {
+        const auto it = last.find(ids.at(r));
+        if (it != last.end() && it->second.first + 1 == static_cast<std::int64_t>(f))
+          out.at(r) = (out.at(r) + out.at(it->second.second)) & 0xFFFF;
+        last[ids.at(r)] = {static_cast<std::int64_t>(f), r};
+      }
+    }
+  }
+  if (type == "i16") {
+    for (auto& v : out) {
+      if (v >= 0x8000) v -= 0x10000;
+    }
   }
   return out;
 }
@@ -254,6 +275,10 @@ TEST(ReplayHtml, DataRoundTrips) {
   EXPECT_EQ(doc.at("phases").at(1), "ring_entering");
   EXPECT_TRUE(doc.at("macro").is_null());
   EXPECT_EQ(doc.at("arrays").at("id").at("type"), "u16");
+  for (const char* k : {"x", "y", "theta", "v"})
+    EXPECT_EQ(doc.at("arrays").at(k).at("delta"), "vehicle");
+  for (const char* k : {"offsets", "id", "flags"})
+    EXPECT_FALSE(doc.at("arrays").at(k).contains("delta"));
 
   EXPECT_EQ(decoded(doc, "offsets"), (std::vector<std::int64_t>{0, 1, 3}));
   EXPECT_EQ(decoded(doc, "id"), (std::vector<std::int64_t>{1, 1, 0}));

@@ -169,6 +169,47 @@ nlohmann::json typed_array(const char* type, const std::vector<T>& values) {
           {"base64", base64(zlib_compress(little_endian_bytes(values)))}};
 }
 
+// for each row, the row of the same vehicle in the frame before (-1: none)
+std::vector<std::int64_t> previous_rows(const ReplayRecorder& rec) {
+  const auto& off = rec.offsets();
+  const auto& ids = rec.ids();
+  std::vector<std::int64_t> prev(ids.size(), -1);
+  std::vector<std::int64_t> last_row;
+  std::vector<std::int64_t> last_frame;
+  for (std::size_t f = 0; f + 1 < off.size(); ++f) {
+    for (std::size_t r = off[f]; r < off[f + 1]; ++r) {
+      const std::size_t id = ids[r];
+      if (id >= last_row.size()) {
+        last_row.resize(id + 1, -1);
+        last_frame.resize(id + 1, -2);
+      }
+      if (last_frame[id] + 1 == static_cast<std::int64_t>(f)) prev[r] = last_row[id];
+      last_row[id] = static_cast<std::int64_t>(r);
+      last_frame[id] = static_cast<std::int64_t>(f);
+    }
+  }
+  return prev;
+}
+
+// a 16-bit array with each row minus the same vehicle's row in the frame before (modulo 2^16),
+// which deflates to about half: standing or steadily moving vehicles repeat small numbers
+template <class T>
+nlohmann::json vehicle_delta_array(const char* type, const std::vector<T>& values,
+                                   const std::vector<std::int64_t>& prev) {
+  static_assert(sizeof(T) == 2);
+  std::vector<T> d(values.size());
+  for (std::size_t r = 0; r < values.size(); ++r) {
+    const auto p = prev[r];
+    d[r] = p < 0 ? values[r]
+                 : static_cast<T>(static_cast<std::uint16_t>(
+                       static_cast<std::uint16_t>(values[r]) -
+                       static_cast<std::uint16_t>(values[static_cast<std::size_t>(p)])));
+  }
+  nlohmann::json a = typed_array(type, d);
+  a["delta"] = "vehicle";
+  return a;
+}
+
 // JSON inside <script>: no "</script>" or "<!--" can come out of user text
 std::string script_safe(const std::string& json) {
   std::string out;
@@ -552,10 +593,11 @@ std::string replay_html(const ReplayInfo& info, const ReplayRecorder& rec) {
     std::vector<std::uint16_t> ids(rec.ids().begin(), rec.ids().end());
     arrays["id"] = typed_array("u16", ids);
   }
-  arrays["x"] = typed_array("i16", rec.x());
-  arrays["y"] = typed_array("i16", rec.y());
-  arrays["theta"] = typed_array("i16", rec.theta());
-  arrays["v"] = typed_array("u16", rec.v());
+  const std::vector<std::int64_t> prev = previous_rows(rec);
+  arrays["x"] = vehicle_delta_array("i16", rec.x(), prev);
+  arrays["y"] = vehicle_delta_array("i16", rec.y(), prev);
+  arrays["theta"] = vehicle_delta_array("i16", rec.theta(), prev);
+  arrays["v"] = vehicle_delta_array("u16", rec.v(), prev);
   arrays["flags"] = typed_array("u8", rec.flags());
   doc["arrays"] = arrays;
   if (info.macro) {

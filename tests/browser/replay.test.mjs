@@ -145,6 +145,21 @@ describe('replay.html of etoile-20', () => {
     assert.deepEqual(got, want);
   });
 
+  test('without DecompressionStream the page says why it shows nothing', async () => {
+    const old = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+    const oldErrors = [];
+    old.on('pageerror', (err) => oldErrors.push(err.message));
+    await old.addInitScript(() => { delete window.DecompressionStream; });
+    await old.goto(pathToFileURL(path.join(runDir, 'replay.html')).href);
+    await old.waitForFunction(() => getComputedStyle(document.getElementById('error')).display !== 'none');
+    const text = await old.textContent('#error');
+    const api = await old.evaluate(() => typeof window.lanefreeReplay);
+    await old.close();
+    assert.ok(text.includes('DecompressionStream'), text);
+    assert.equal(api, 'undefined');
+    assert.ok(oldErrors.some((m) => m.includes('DecompressionStream')), `page errors: ${oldErrors}`);
+  });
+
   test('a body is the true rectangle ahead of its rear-edge midpoint', async () => {
     const t = 20;
     await page.evaluate((at) => window.lanefreeReplay.seek(at), t);
