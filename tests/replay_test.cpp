@@ -3,11 +3,13 @@
 #include "lanefree/replay.hpp"
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -73,21 +75,54 @@ std::string base64_decode(const std::string& s) {
   return out;
 }
 
+// a zlib stream inflated
+std::string inflated(const std::string& z, std::size_t size) {
+  std::string out(size, '\0');
+  uLongf n = size;
+  const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &n,
+                            reinterpret_cast<const Bytef*>(z.data()), z.size());
+  EXPECT_EQ(rc, Z_OK) << "not a zlib stream of " << size << " bytes";
+  out.resize(n);
+  return out;
+}
+
 // one typed array of the replay, as signed 64-bit values
 std::vector<std::int64_t> decoded(const nlohmann::json& doc, const std::string& name) {
   const auto& a = doc.at("arrays").at(name);
   const std::string type = a.at("type").get<std::string>();
-  const std::string bytes = base64_decode(a.at("base64").get<std::string>());
   const std::size_t size = type == "u8" ? 1 : type == "u32" ? 4 : 2;
+  EXPECT_EQ(a.at("encoding"), "deflate") << name;
+  const std::string bytes = inflated(base64_decode(a.at("base64").get<std::string>()),
+                                     a.at("length").get<std::size_t>() * size);
   EXPECT_EQ(bytes.size(), a.at("length").get<std::size_t>() * size) << name;
   std::vector<std::int64_t> out;
   for (std::size_t i = 0; i + size <= bytes.size(); i += size) {
     std::uint64_t u = 0;
     for (std::size_t k = 0; k < size; ++k)
       u |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes[i + k])) << (8 * k);
-    std::int64_t v = static_cast<std::int64_t>(u);
-    if (type == "i16" && u >= 0x8000U) v -= 0x10000;
-    out.push_back(v);
+    out.push_back(static_cast<std::int64_t>(u));
+  }
+  if (a.contains("delta")) {
+    // each row is the change from the same vehicle's row in the frame before, modulo 2^16
+    EXPECT_EQ(a.at("delta"), "vehicle") << name;
+    EXPECT_EQ(size, 2U) << name;
+    const auto off = decoded(doc, "offsets");
+    const auto ids = decoded(doc, "id");
+    std::map<std::int64_t, std::pair<std::int64_t, std::size_t>> last;  // id -> frame, row
+    for (std::size_t f = 0; f + 1 < off.size(); ++f) {
+      for (auto r = static_cast<std::size_t>(off[f]); r < static_cast<std::size_t>(off[f + 1]);
+           ++r) {
+        const auto it = last.find(ids.at(r));
+        if (it != last.end() && it->second.first + 1 == static_cast<std::int64_t>(f))
+          out.at(r) = (out.at(r) + out.at(it->second.second)) & 0xFFFF;
+        last[ids.at(r)] = {static_cast<std::int64_t>(f), r};
+      }
+    }
+  }
+  if (type == "i16") {
+    for (auto& v : out) {
+      if (v >= 0x8000) v -= 0x10000;
+    }
   }
   return out;
 }
@@ -226,7 +261,7 @@ TEST(ReplayHtml, DataRoundTrips) {
   const nlohmann::json doc = embedded_data(html);
   ASSERT_TRUE(doc.is_object());
   EXPECT_EQ(doc.at("format"), "lanefree-replay");
-  EXPECT_EQ(doc.at("format_version"), 1);
+  EXPECT_EQ(doc.at("format_version"), 2);
   EXPECT_EQ(doc.at("scenario"), "two-arm");
   EXPECT_EQ(doc.at("lanefree_version"), "9.9.9");
   EXPECT_EQ(doc.at("geometry"), two_branch_geometry());
@@ -240,6 +275,10 @@ TEST(ReplayHtml, DataRoundTrips) {
   EXPECT_EQ(doc.at("phases").at(1), "ring_entering");
   EXPECT_TRUE(doc.at("macro").is_null());
   EXPECT_EQ(doc.at("arrays").at("id").at("type"), "u16");
+  for (const char* k : {"x", "y", "theta", "v"})
+    EXPECT_EQ(doc.at("arrays").at(k).at("delta"), "vehicle");
+  for (const char* k : {"offsets", "id", "flags"})
+    EXPECT_FALSE(doc.at("arrays").at(k).contains("delta"));
 
   EXPECT_EQ(decoded(doc, "offsets"), (std::vector<std::int64_t>{0, 1, 3}));
   EXPECT_EQ(decoded(doc, "id"), (std::vector<std::int64_t>{1, 1, 0}));
