@@ -737,12 +737,25 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
       }
     }
     if (!found) return false;
-    VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
-    for (double tt = 0.0; tt < kHorizon; tt += dt) {
-      const double F = std::min(d.F, (kCreep - s.v) / dt);
-      s = step_exact(s, {F, d.delta}, vp.length, dt, nullptr);
-      if (bodies_overlap({{s.x, s.y}, s.theta, vp.length, vp.width}, grown)) return false;
+    // the decided steering first, then a creep at full lock to the right or to
+    // the left (turning out of the other's way), which must keep the body on the road
+    const double dmax = deg2rad(vp.delta_max_deg);
+    const double tries[3] = {d.delta, -dmax, dmax};
+    int chosen = -1;
+    for (int k = 0; k < 3 && chosen < 0; ++k) {
+      VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
+      bool clear = true;
+      for (double tt = 0.0; tt < kHorizon && clear; tt += dt) {
+        const double F = std::min(d.F, (kCreep - s.v) / dt);
+        s = step_exact(s, {F, tries[k]}, vp.length, dt, nullptr);
+        const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
+        if (bodies_overlap(body, grown)) clear = false;
+        if (k > 0 && !m.geometry.body_on_road(body)) clear = false;
+      }
+      if (clear) chosen = k;
     }
+    if (chosen < 0) return false;
+    d.delta = tries[chosen];
     newF[a] = d.F;
     newDelta[a] = d.delta;
     state_.conflict[a] = d.conflict;
