@@ -100,14 +100,22 @@ def _number(obj, key, where, positive=False, nonneg=False):
     return float(val)
 
 
-def read_geometry(path):
+def read_json(path, missing=None):
+    """The parsed JSON of `path`; when the file is absent: None if `missing` is
+    None, else an InputError saying what was expected there."""
     if not os.path.isfile(path):
-        raise InputError(f"{path}: file not found (expected the run's road geometry as JSON)")
+        if missing is None:
+            return None
+        raise InputError(f"{path}: file not found (expected {missing})")
     try:
         with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
+            return json.load(f)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise InputError(f"{path}: not valid JSON ({e})") from None
+
+
+def read_geometry(path):
+    doc = read_json(path, "the run's road geometry as JSON")
     if not isinstance(doc, dict):
         raise InputError(f"{path}: expected a JSON object at the top level")
     geo = {
@@ -219,13 +227,9 @@ def read_trips(path):
 
 def read_corridors(path):
     """Returns {(origin, destination): Nx2 array} or None when the file is absent."""
-    if not os.path.isfile(path):
+    doc = read_json(path)
+    if doc is None:
         return None
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
     expected = ('expected {"corridors": [{"origin": int, "destination": int, '
                 '"inner": [[x, y], ...]}, ...]}')
     if not isinstance(doc, dict) or not isinstance(doc.get("corridors"), list):

@@ -28,7 +28,6 @@ one message on stderr naming the file, exit status 2, and no PNG written.
 """
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -119,13 +118,9 @@ def read_macro(path):
 
 
 def read_summary(path):
-    if not os.path.isfile(path):
+    doc = figures.read_json(path)
+    if doc is None:
         return {}
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
     if not isinstance(doc, dict):
         raise InputError(f"{path}: expected a JSON object at the top level")
     return doc

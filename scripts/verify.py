@@ -28,13 +28,13 @@ Exit status: 0 when every target holds (or with --report), 1 when one fails,
 """
 
 import argparse
-import json
 import math
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from figures import read_json  # noqa: E402
 from macro_figures import InputError, read_macro  # noqa: E402
 
 DEFAULT_MIN_RING_SPEED = 2.0  # m/s: a sample mean below this is taken as (quasi-)gridlock
@@ -47,13 +47,7 @@ def fail(msg):
 
 
 def read_summary(path):
-    if not os.path.isfile(path):
-        raise InputError(f"{path}: file not found (expected the summary.json of a lanefree run)")
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
+    doc = read_json(path, "the summary.json of a lanefree run")
     try:
         audit = doc["audit"]
         out = {

@@ -33,6 +33,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using lanefree::testing::TempDir;
+using lanefree::testing::contains;
+using lanefree::testing::read_text;
+using lanefree::testing::write_text;
 
 // ---------------------------------------------------------------------------
 // helpers
@@ -43,21 +46,6 @@ fs::path lanefree_bin() {
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
   return ec ? fs::path("lanefree") : self.parent_path() / "lanefree";
 }
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-  ASSERT_TRUE(out.good()) << "cannot write " << p;
-}
-
-bool contains(std::string_view s, std::string_view part) { return s.find(part) != std::string_view::npos; }
 
 int count_lines(std::string_view s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 

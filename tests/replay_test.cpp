@@ -26,22 +26,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using lanefree::testing::TempDir;
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-}
-
-bool contains(std::string_view s, std::string_view part) {
-  return s.find(part) != std::string_view::npos;
-}
+using lanefree::testing::contains;
+using lanefree::testing::read_text;
+using lanefree::testing::write_text;
 
 // the JSON document embedded in replay.html
 nlohmann::json embedded_data(const std::string& html) {

@@ -19,13 +19,7 @@ namespace lanefree {
 namespace {
 
 using lanefree::testing::TempDir;
-
-std::string read_text(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using lanefree::testing::read_text;
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out(1);

@@ -16,6 +16,8 @@
 #include <string_view>
 #include <vector>
 
+#include "temp_dir.hpp"
+
 #if __has_include(<toml++/toml.hpp>)
 #include <toml++/toml.hpp>
 #else
@@ -59,12 +61,7 @@ void expect_parts(const std::string& msg, std::initializer_list<std::string_view
 
 std::string etoile_path() { return std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml"; }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using lanefree::testing::read_text;
 
 TEST(ScenarioIo, MinimalFileGetsDefaults) {
   const ScenarioDef d = parse_scenario("[[geometry.branches]]\n", "dir/minimal.toml");

@@ -1,11 +1,15 @@
-// A fresh directory per test, removed at the end (shared by the tests that write files).
+// Helpers of the tests that write files: a fresh directory per test, removed at
+// the end, and whole-file text reads and writes.
 #pragma once
 
 #include <stdlib.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace lanefree::testing {
 
@@ -28,5 +32,20 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+inline std::string read_text(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline void write_text(const std::filesystem::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+  if (!out.good()) throw std::runtime_error("cannot write " + p.string());
+}
+
+inline bool contains(std::string_view s, std::string_view part) { return s.find(part) != std::string_view::npos; }
 
 }  // namespace lanefree::testing

@@ -51,6 +51,11 @@ struct Body {
   double width = 1.7;
 };
 
+// the body grown by `c` on every side (same heading, same centre)
+inline Body grown_body(const Body& b, double c) {
+  return {b.p - c * unit(b.theta), b.theta, b.length + 2.0 * c, b.width + 2.0 * c};
+}
+
 // corners in counter-clockwise order: rear-right, front-right, front-left, rear-left
 inline void body_corners(const Body& b, Vec2 out[4]) {
   const Vec2 h = unit(b.theta);

@@ -223,16 +223,19 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
   std::vector<int> hit(n, -1);
   if (steps <= 0) return hit;
   const size_t ks = static_cast<size_t>(steps);
+  // each vehicle's predicted bodies, rolled forward when first needed
   std::vector<Body> path(n * ks);
-  for (size_t i = 0; i < n; ++i) {
-    VehicleState s = states[i];
-    for (size_t k = 0; k < ks; ++k) {
-      s = step_exact(s, commands[i], vp.length, dt, nullptr);
-      path[i * ks + k] = {{s.x, s.y}, s.theta, vp.length, vp.width};
+  std::vector<char> rolled(n, 0);
+  auto path_of = [&](size_t i) {
+    if (!rolled[i]) {
+      VehicleState s = states[i];
+      for (size_t k = 0; k < ks; ++k) {
+        s = step_exact(s, commands[i], vp.length, dt, nullptr);
+        path[i * ks + k] = {{s.x, s.y}, s.theta, vp.length, vp.width};
+      }
+      rolled[i] = 1;
     }
-  }
-  auto grown = [&](const Body& b) {
-    return Body{b.p - clearance * unit(b.theta), b.theta, b.length + 2.0 * clearance, b.width + 2.0 * clearance};
+    return &path[i * ks];
   };
   auto body_now = [&](size_t i) { return Body{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width}; };
   const double reach = no_collision_distance(vp.length, vp.width) + 2.0 * clearance + 2.0 * vp.v_max * steps * dt;
@@ -246,10 +249,11 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
       if (j == i) continue;
       const Body now_j = body_now(j);
       if (bodies_overlap(now_i, now_j)) continue;
-      const Body grown_now_j = grown(now_j);
+      const Body grown_now_j = grown_body(now_j, clearance);
+      const Body* pi = path_of(i);
+      const Body* pj = path_of(j);
       for (size_t k = 0; k < ks; ++k) {
-        const Body& bi = path[i * ks + k];
-        if (bodies_overlap(bi, grown_now_j) || bodies_overlap(bi, grown(path[j * ks + k]))) {
+        if (bodies_overlap(pi[k], grown_now_j) || bodies_overlap(pi[k], grown_body(pj[k], clearance))) {
           hit[i] = jj;
           return;
         }

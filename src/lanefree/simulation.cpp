@@ -726,11 +726,11 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     // b's body grown by the clearance the two have now, at most kClear: the
     // creep must not bring them closer than that
     const Body now_a{{state_.x[a], state_.y[a]}, state_.theta[a], vp.length, vp.width};
+    const Body now_b{{state_.x[b], state_.y[b]}, state_.theta[b], vp.length, vp.width};
     Body grown{};
     bool found = false;
     for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear}) {
-      grown = {Vec2{state_.x[b], state_.y[b]} - c * unit(state_.theta[b]), state_.theta[b], vp.length + 2.0 * c,
-               vp.width + 2.0 * c};
+      grown = grown_body(now_b, c);
       if (!bodies_overlap(now_a, grown)) {
         found = true;
         break;
