@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "lanefree/math.hpp"
@@ -168,6 +169,68 @@ TEST(OrientationDesired, ConvexCombinationEq27) {
   // on the outer circle, 60 deg ahead: s_MD = 0, so s_d = alpha * 30 deg
   EXPECT_NEAR(desired_deviation(0.55, kRout, 0.0, deg2rad(60.0), kRin, kRout), 0.55 * deg2rad(30.0),
               1e-12);
+}
+
+}  // namespace
+}  // namespace lanefree
+
+namespace lanefree {
+namespace {
+
+// decisions.md D33: the exit arc through p that touches the axis-parallel line at m
+TEST(ExitArc, ChordTangentPropertyGivesTheHeadingAndRadius) {
+  const double axis = 0.3;  // rad, any axis direction
+  const Vec2 a = unit(axis), n = perp(a);
+  const Vec2 m{10.0, -4.0};
+  const double rho = 8.0;
+  // on the line behind m: straight along the axis, infinite radius
+  EXPECT_NEAR(wrap_pi(exit_arc_heading(m - 5.0 * a, m, axis) - axis), 0.0, 1e-12);
+  EXPECT_GT(exit_arc_radius(m - 5.0 * a, m, axis), 1e9);
+  // the start of the quarter circle: heading across the axis, radius rho
+  const Vec2 s = m - rho * a - rho * n;
+  EXPECT_NEAR(wrap_pi(exit_arc_heading(s, m, axis) - (axis + 0.5 * kPi)), 0.0, 1e-12);
+  EXPECT_NEAR(exit_arc_radius(s, m, axis), rho, 1e-9);
+  // any point: integrating the arc's own field from p arrives at m along the axis
+  Vec2 p = m - 6.0 * a - 3.0 * n;
+  const double r0 = exit_arc_radius(p, m, axis);
+  double worst_drift = 0.0;
+  for (int k = 0; k < 100000 && norm(m - p) > 0.05; ++k) {  // midpoint rule, 1 mm steps
+    const Vec2 mid = p + 5e-4 * unit(exit_arc_heading(p, m, axis));
+    p = p + 1e-3 * unit(exit_arc_heading(mid, m, axis));
+    worst_drift = std::max(worst_drift, std::abs(exit_arc_radius(p, m, axis) - r0));
+  }
+  EXPECT_LT(worst_drift, 1e-3);
+  EXPECT_LT(norm(m - p), 0.06);
+  EXPECT_NEAR(wrap_pi(exit_arc_heading(p, m, axis) - axis), 0.0, 0.02);
+}
+
+TEST(ExitArc, SampleZoneWeightAndSteepChords) {
+  ExitApproach ea;
+  ea.theta_axis = 0.0;
+  ea.a = {1.0, 0.0};
+  ea.n = {0.0, 1.0};
+  ea.lat_lo = ea.lat_hi = -2.2;
+  ea.outer_radius = 84.0;
+  ea.far = 20.0;
+  ea.near = 11.0;
+  const Vec2 m{std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
+  // beyond `far`, past the mouth along the axis, or on its counter-clockwise side: not in the zone
+  EXPECT_FALSE(exit_arc_sample(m - Vec2{15.0, 15.0}, ea).in_zone);
+  EXPECT_FALSE(exit_arc_sample(m + Vec2{0.5, -3.0}, ea).in_zone);
+  EXPECT_FALSE(exit_arc_sample(m + Vec2{-3.0, 0.5}, ea).in_zone);
+  // inside `near`: weight 1, heading of the arc; half way: weight 1/2
+  const ExitArcSample in = exit_arc_sample(m - Vec2{7.0, 7.0}, ea);
+  EXPECT_TRUE(in.in_zone);
+  EXPECT_DOUBLE_EQ(in.weight, 1.0);
+  EXPECT_NEAR(in.heading, 0.5 * kPi, 1e-12);
+  EXPECT_NEAR(in.radius, 7.0, 1e-9);
+  const double d_half = 15.5 / std::sqrt(2.0);
+  EXPECT_NEAR(exit_arc_sample(m - Vec2{d_half, d_half}, ea).weight, 0.5, 1e-9);
+  // near the outer circle well upstream the chord is steeper than 45 deg: the heading
+  // stays across the axis (the ring's tangent there) instead of looping inward
+  const ExitArcSample steep = exit_arc_sample(m - Vec2{1.5, 9.0}, ea);
+  EXPECT_TRUE(steep.in_zone);
+  EXPECT_NEAR(steep.heading, 0.5 * kPi, 1e-12);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <sstream>
@@ -181,6 +182,53 @@ TEST(SimulationStopLine, EnteringVehicleWaitsBeforeTheRingWhileItsSectorIsJammed
   EXPECT_EQ(o.audit.collision_events, 0);
   EXPECT_EQ(o.audit.unfinished, 0);
   EXPECT_EQ(o.trips[2].exit_branch, 6);
+}
+
+// Heading off the exit axis (rad) when the body front crosses the outer circle, for
+// each lone vehicle of `ods`; every one must leave by its destination with its body
+// on the road.
+std::vector<double> mouth_misalignment(ScenarioDef sc,
+                                       const std::vector<std::pair<int, int>>& ods) {
+  sc.params.release.random_lateral = false;
+  sc.demand.vehicles.clear();
+  for (size_t k = 0; k < ods.size(); ++k)
+    sc.demand.vehicles.push_back(
+        demand(60.0 * static_cast<double>(k), ods[k].first, ods[k].second));
+  const Outcome o = run(sc, true);
+  EXPECT_EQ(o.audit.collision_events, 0);
+  EXPECT_EQ(o.audit.offroad_steps, 0);
+  EXPECT_EQ(o.audit.unfinished, 0);
+  for (size_t k = 0; k < ods.size(); ++k) EXPECT_EQ(o.trips[k].exit_branch, ods[k].second);
+  const double sigma = sc.params.vehicle.length;
+  std::vector<double> out(ods.size(), -1.0);
+  for (const Row& r : o.rows) {
+    const auto k = static_cast<size_t>(r.id);
+    if (out[k] >= 0.0 || r.phase != Phase::ExitBranch) continue;
+    if (norm(Vec2{r.x, r.y} + sigma * unit(r.theta)) < sc.geometry.outer_radius) continue;
+    const double axis = deg2rad(sc.geometry.branches[static_cast<size_t>(ods[k].second)].angle_deg);
+    out[k] = std::abs(wrap_pi(r.theta - axis));
+  }
+  return out;
+}
+
+TEST(SimulationExitArc, NarrowExitsAreReachedCloserToTheirAxis) {
+  // decisions.md D33: the 4.4 m exits (Mac-Mahon 4, Iena 10), from origins whose
+  // corridors are invisible (the arc's case; the visible 2 -> 4 is measured in D33)
+  const std::vector<std::pair<int, int>> ods = {{0, 10}, {6, 10}, {11, 10}, {7, 4}, {0, 4}};
+  const std::vector<double> with_arc = mouth_misalignment(etoile(), ods);
+  ScenarioDef off = etoile();
+  off.params.corridor.exit_arc_width = 0.0;
+  const std::vector<double> without = mouth_misalignment(off, ods);
+  double sum_with = 0.0, sum_without = 0.0;
+  for (size_t k = 0; k < ods.size(); ++k) {
+    std::printf("%d -> %d: %.1f deg off the axis with the arc, %.1f deg without\n", ods[k].first,
+                ods[k].second, rad2deg(with_arc[k]), rad2deg(without[k]));
+    EXPECT_GE(with_arc[k], 0.0) << "never crossed the mouth";
+    EXPECT_LT(with_arc[k], deg2rad(35.0));
+    sum_with += with_arc[k];
+    sum_without += without[k];
+  }
+  EXPECT_LT(sum_with, 0.8 * sum_without);
 }
 
 TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {

@@ -45,4 +45,42 @@ double desired_deviation(double alpha, double r, double phi, double remaining, d
          (1.0 - alpha) * min_deviation(r, remaining, r_out);
 }
 
+namespace {
+constexpr double kMaxChord = 45.0 * kPi / 180.0;  // rad, steepest chord of the exit arc
+}  // namespace
+
+double exit_arc_heading(Vec2 p, Vec2 m, double theta_axis) {
+  const Vec2 c = m - p;
+  return wrap_pi(2.0 * std::atan2(c.y, c.x) - theta_axis);
+}
+
+double exit_arc_radius(Vec2 p, Vec2 m, double theta_axis) {
+  // centre on the normal through m: |p - m|^2 = 2 k (p - m).n
+  const Vec2 d = p - m;
+  const double side = std::abs(dot(d, perp(unit(theta_axis))));
+  if (side < 1e-12) return 1e12;
+  return dot(d, d) / (2.0 * side);
+}
+
+ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
+  ExitArcSample out;
+  const double R = ea.outer_radius;
+  const double lat = 0.5 * (ea.lat_lo + ea.lat_hi);
+  const Vec2 m = std::sqrt(std::max(R * R - lat * lat, 0.0)) * ea.a + lat * ea.n;
+  const Vec2 d = m - p;
+  const double da = dot(d, ea.a);
+  const double dn = dot(d, ea.n);
+  out.distance = norm(d);
+  if (out.distance >= ea.far || da <= 0.0 || dn <= 0.0) return out;
+  out.in_zone = true;
+  out.weight = std::clamp((ea.far - out.distance) / std::max(ea.far - ea.near, 1e-9), 0.0, 1.0);
+  // a chord steeper than kMaxChord would ask for a loop inward first: until the chord
+  // has come down to it the heading stays near the ring's tangent (chord-tangent
+  // property: heading = axis + 2 chord angle)
+  const double chord = std::min(std::atan2(dn, da), kMaxChord);
+  out.heading = wrap_pi(ea.theta_axis + 2.0 * chord);
+  out.radius = exit_arc_radius(p, m, ea.theta_axis);
+  return out;
+}
+
 }  // namespace lanefree

@@ -2,6 +2,8 @@
 // minimum deviation (26) and their convex combination (27).
 #pragma once
 
+#include "lanefree/math.hpp"
+
 namespace lanefree {
 
 // (22)-(23) radius-dependent visibility threshold of an exit point on the outer circle
@@ -18,5 +20,39 @@ double min_deviation(double r, double remaining, double r_out);
 // (27) s_d = alpha s_SP + (1 - alpha) s_MD
 double desired_deviation(double alpha, double r, double phi, double remaining, double r_in,
                          double r_out);
+
+// Exit arc (an extension, decisions.md D33): the heading at p of the circle that
+// passes through p and touches the exit half's axis-parallel line at the mouth
+// point m, travelled so as to arrive at m along the axis (angle theta_axis). By the
+// chord-tangent property the chord p->m makes equal angles with both tangents:
+// theta = 2 angle(m - p) - theta_axis.
+double exit_arc_heading(Vec2 p, Vec2 m, double theta_axis);
+
+// Radius of that circle, m (infinite when p lies on the line through m).
+double exit_arc_radius(Vec2 p, Vec2 m, double theta_axis);
+
+// Where the exit arc takes over from (27) near an exit.
+struct ExitApproach {
+  double theta_axis = 0.0;  // rad, outbound axis of the exit branch
+  Vec2 a;                   // axis direction
+  Vec2 n;                   // left normal of the axis
+  double lat_lo = 0.0;      // m, range of the mouth point's lateral position (p.n)
+  double lat_hi = 0.0;
+  double outer_radius = 0.0;
+  double far = 30.0;   // m from the mouth point: (27) only beyond, blend inside
+  double near = 12.0;  // m: the exit arc only inside
+};
+
+// The exit arc at p, if p is in its zone: upstream (clockwise) of the mouth point m,
+// short of it along the axis, and closer to it than `far`. The mouth point is the
+// centre of the allowed lateral range on the outer circle.
+struct ExitArcSample {
+  bool in_zone = false;
+  double weight = 0.0;    // 0 at `far` from m, 1 inside `near`
+  double heading = 0.0;   // rad, the arc's heading at p (chord at most kMaxChord steep)
+  double radius = 0.0;    // m, the arc's radius
+  double distance = 0.0;  // m, |m - p|
+};
+ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea);
 
 }  // namespace lanefree

@@ -122,6 +122,14 @@ struct CorridorParams {
   // visible ODs: radial room (m) between the chord and the outer circle that an
   // entering vehicle's lateral position must leave it at the mouth (decisions.md D12)
   double mouth_clearance = 2.0;
+  // exits narrower than this (m) are reached on an exit arc (decisions.md D33): (27)
+  // aims at the start of a quarter circle of radius exit_arc_radius that ends on the
+  // exit half's centre line at the mouth, along the axis; 0 switches it off
+  double exit_arc_width = 5.0;
+  double exit_arc_radius = 8.0;  // m
+  // m/s^2: on the arc the desired speed is at most sqrt(a rho) for the arc's radius
+  // rho at the vehicle, and rises by 2 a per metre farther from the mouth
+  double exit_arc_accel = 3.0;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C

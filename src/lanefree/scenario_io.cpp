@@ -123,6 +123,9 @@ void corridor_fields(P& p, F& f) {
   f("alpha_max", p.alpha_max);
   f("next_arc_fraction", p.next_arc_fraction);
   f("mouth_clearance", p.mouth_clearance);
+  f("exit_arc_width", p.exit_arc_width);
+  f("exit_arc_radius", p.exit_arc_radius);
+  f("exit_arc_accel", p.exit_arc_accel);
 }
 
 template <class P, class F>
@@ -751,6 +754,14 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.closed("density.sector_jam_density", d.sector_jam_density, 0.0, 1.0);
   c.non_negative("density.stop_line_margin", d.stop_line_margin);
   c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
+  c.non_negative("corridor.exit_arc_width", p.corridor.exit_arc_width);
+  c.positive("corridor.exit_arc_accel", p.corridor.exit_arc_accel);
+  c.require(p.corridor.exit_arc_radius >= p.vehicle.length &&
+                p.corridor.exit_arc_radius <= 0.25 * g.outer_radius,
+            "corridor.exit_arc_radius", p.corridor.exit_arc_radius,
+            fmt::format("a radius in [vehicle.length = {}, geometry.outer_radius / 4 = {}] m",
+                        num(p.vehicle.length), num(0.25 * g.outer_radius)),
+            {"corridor.exit_arc_radius", "vehicle.length", "geometry.outer_radius"});
   c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
   c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
   c.non_negative("release.clear_distance", p.release.clear_distance);

@@ -33,6 +33,23 @@ Model::Model(const ScenarioDef& def)
     for (int d = 0; d < n; ++d) corridors.push_back(make_corridor(geometry, o, d, P.corridor));
   for (int k = 0; k < n; ++k) sectors.push_back(entry_sector(geometry, k, P.density));
   rho_max = max_density(P.vehicle, P.density);
+  // D33: a narrow exit is reached on a quarter circle of radius rho that ends at the
+  // centre of the exit half on the outer circle (m), along the axis; (27) aims at its start
+  for (int k = 0; k < n; ++k) {
+    const Branch& b = geometry.branch(k);
+    ExitArc ea;
+    const double rho = P.corridor.exit_arc_radius;
+    ea.active = b.exit_width < P.corridor.exit_arc_width;
+    const double lat = -0.5 * b.exit_width;
+    const double R = geometry.outer_radius();
+    const Vec2 mouth = std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
+    const Vec2 start = mouth - rho * b.a - rho * b.n;
+    ea.approach = {
+        b.angle, b.a, b.n, lat, lat, R, std::sqrt(2.0) * rho + 0.75 * rho, std::sqrt(2.0) * rho};
+    ea.start_radius = norm(start);
+    ea.start_lag = wrap_pi(b.exit_point - std::atan2(start.y, start.x));
+    exit_arcs.push_back(ea);
+  }
   // (11): |V'(d)| <= gamma1 eps  when  d >= gamma2 (gamma3 + ln(1/eps - 1)). A neighbour
   // moves an acceleration by at most gamma1(v_max) eps v_max / v* through (9) and by
   // (R_out / w*) gamma1(v_max) eps v_max through Phi of (13)-(14); eps is chosen so that
@@ -112,6 +129,8 @@ struct Senses {
 // Vehicles beside the ego become side boundaries for its boundary controllers:
 // the line of the neighbour's side that faces the ego, offset by w/2 + margin
 // (a lateral complement of the longitudinal safety controller, decisions.md D16).
+constexpr double kSideParallel = 25.0 * kPi / 180.0;  // rad
+
 void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Body> bodies, const VehicleParams& vp,
                          const BoundaryParams& bp) {
   const Vec2 p{ego.x, ego.y};
@@ -136,6 +155,15 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
     const bool right = emax < -half;
     if (!left && !right) continue;
     if ((left ? emin - half : -emax - half) > 3.0) continue;
+    // an askew neighbour: the line of its side runs across the ego's path, and keeping
+    // to it would steer the ego into it; its nearest corner, along the ego's heading, bounds
+    // instead
+    if (std::abs(wrap_pi(b.theta - ego.theta)) > kSideParallel) {
+      const Vec2 nrm = left ? -1.0 * hn : hn;
+      const double e_near = left ? emin : emax;
+      set.add(single(half_plane(p + e_near * hn + (half + bp.margin) * nrm, nrm), false));
+      continue;
+    }
     // the neighbour's side facing the ego, as a half-plane the ego's front must keep to
     const Vec2 bh = unit(b.theta);
     Vec2 nrm = perp(bh);
@@ -143,6 +171,32 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
     if (dot(p - centre, nrm) < 0.0) nrm = -1.0 * nrm;
     set.add(single(half_plane(centre + (0.5 * b.width + half + bp.margin) * nrm, nrm), false));
   }
+}
+
+// The desired deviation on the ring at p: (27) towards the exit point, or for a
+// narrow exit (27) towards the start of the exit arc, then the arc (D33).
+// `remaining` is the angle left to the exit point (rad).
+double ring_deviation(const Model& m, double alpha, int origin, int destination, Vec2 p,
+                      double remaining) {
+  const Roundabout& g = m.geometry;
+  const double r = norm(p);
+  const double phi = std::atan2(p.y, p.x);
+  const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
+  // a next-branch OD enters where the arc would start: (27) alone
+  if (!ea.active || m.corridor(origin, destination).kind == OdKind::NextBranch)
+    return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
+  const double rem_start = remaining - ea.start_lag;
+  const double circular = phi + 0.5 * kPi;
+  const ExitArcSample arc = exit_arc_sample(p, ea.approach);
+  if (!arc.in_zone &&
+      rem_start <= 0.0)  // past the mouth: (27) to the exit point, as without the arc
+    return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
+  // (27) towards the arc's start; past it, along the ring's tangent until the arc takes over
+  const double s27 = rem_start > 0.0 ? desired_deviation(alpha, r, phi, rem_start, g.inner_radius(),
+                                                         ea.start_radius)
+                                     : 0.0;
+  if (!arc.in_zone) return s27;
+  return wrap_pi(s27 + arc.weight * wrap_pi(arc.heading - (circular + s27)));
 }
 
 Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
@@ -160,6 +214,19 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
     const double rho = local_density(rect, sn.bodies, g);
     v_star = ring ? adaptive_speed_ring(v_star, norm(p), rho, m.rho_max, P.density)
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
+  }
+  // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
+  if (ring && m.exit_arcs[static_cast<size_t>(ego.destination)].active &&
+      cor.kind != OdKind::NextBranch) {
+    const ExitArcSample arc =
+        exit_arc_sample(p, m.exit_arcs[static_cast<size_t>(ego.destination)].approach);
+    if (arc.in_zone) {
+      const auto& ea = m.exit_arcs[static_cast<size_t>(ego.destination)].approach;
+      const double a = P.corridor.exit_arc_accel;
+      const double v_arc = std::sqrt(
+          a * (std::min(arc.radius, 4.0 * ea.near) + 2.0 * std::max(0.0, arc.distance - ea.near)));
+      v_star = std::max(std::min(v_star, v_arc), P.density.min_desired_speed);
+    }
   }
   bool stop_at_line = false;
   if (ego.phase == Phase::EntryBranch && !P.policy.entering_priority) {
@@ -430,7 +497,8 @@ void Simulation::update_phases() {
     // (27) is only needed where the entering phase starts or may end
     const bool entering = ph == Phase::RingEntering || (ph == Phase::EntryBranch && norm(pf) < R);
     const double s_d =
-        entering ? desired_deviation(t.alpha, pol.r, pol.phi, std::max(0.0, remaining), g.inner_radius(), R) : 0.0;
+        entering ? ring_deviation(m, t.alpha, t.origin, t.destination, p, std::max(0.0, remaining))
+                 : 0.0;
     // branch -> ring hand-over when the front axle (the aura centre) reaches the ring
     if (ph == Phase::EntryBranch && norm(pf) < R) {
       ph = Phase::RingEntering;
@@ -548,16 +616,15 @@ void Simulation::control(std::vector<Row>& rows) {
     if (zone_of(ph) == Zone::Ring) {
       const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
       const double remaining = std::max(0.0, cor.exit_total - state_.progress[i]);
-      s_d[i] = desired_deviation(t.alpha, pol.r, pol.phi, remaining, g.inner_radius(), g.outer_radius()) +
-               state_.ref_offset[i];
+      s_d[i] =
+          ring_deviation(m, t.alpha, t.origin, t.destination, p, remaining) + state_.ref_offset[i];
       // rate of s_d along the current heading, by a finite difference over one step (D8)
       const double step_len = std::max(state_.v[i], 0.1) * dt;
       const Vec2 ahead = p + step_len * unit(state_.theta[i]);
       const double phi_a = std::atan2(ahead.y, ahead.x);
       const double rem_a = std::max(0.0, remaining - wrap_pi(phi_a - pol.phi));
       const double s_d_ahead =
-          desired_deviation(t.alpha, norm(ahead), phi_a, rem_a, g.inner_radius(), g.outer_radius()) +
-          state_.ref_offset[i];
+          ring_deviation(m, t.alpha, t.origin, t.destination, ahead, rem_a) + state_.ref_offset[i];
       s_d_rate[i] = wrap_pi(s_d_ahead - s_d[i]) / dt;
       mo.theta_d = pol.phi + 0.5 * kPi + s_d[i];
       mo.circular = std::abs(s_d[i]) < circ_thr;
@@ -729,7 +796,8 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     const Body now_b{{state_.x[b], state_.y[b]}, state_.theta[b], vp.length, vp.width};
     Body grown{};
     bool found = false;
-    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear}) {
+    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear, 0.05 * kClear,
+                     0.02 * kClear, 0.01 * kClear}) {
       grown = grown_body(now_b, c);
       if (!bodies_overlap(now_a, grown)) {
         found = true;
@@ -764,21 +832,38 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     released.push_back(a);
     return true;
   };
+  // the vehicle that holds a (leader or contact) while a is slow, or n
+  auto holder = [&](size_t a) -> size_t {
+    if ((state_.conflict[a] != kLeader && state_.conflict[a] != kContactConflict) ||
+        state_.conflict_with[a] < 0)
+      return n;
+    const int jj = index_of[static_cast<size_t>(state_.conflict_with[a])];
+    if (jj < 0 || !holds(a, static_cast<size_t>(jj))) return n;
+    return static_cast<size_t>(jj);
+  };
+  // cycles of holds (two vehicles holding each other, or a ring of up to kMaxCycle)
+  constexpr int kMaxCycle = 6;
+  std::vector<size_t> cycle;
   for (size_t i = 0; i < n; ++i) {
-    if ((state_.conflict[i] != kLeader && state_.conflict[i] != kContactConflict) || state_.conflict_with[i] < 0)
-      continue;
-    const int jj = index_of[static_cast<size_t>(state_.conflict_with[i])];
-    if (jj < 0) continue;
-    const size_t j = static_cast<size_t>(jj);
-    if (j < i || !holds(i, j) || !holds(j, i)) continue;  // each pair once
-    const int ri = release_rank(state_.phase[i]);
-    const int rj = release_rank(state_.phase[j]);
-    const bool i_first = ri != rj ? ri > rj
-                                  : trips_[static_cast<size_t>(state_.trip[i])].id <
-                                        trips_[static_cast<size_t>(state_.trip[j])].id;
-    const size_t first = i_first ? i : j;
-    const size_t second = i_first ? j : i;
-    if (!try_release(first, second)) try_release(second, first);
+    cycle.assign(1, i);
+    size_t j = holder(i);
+    while (j != n && j != i && static_cast<int>(cycle.size()) < kMaxCycle) {
+      cycle.push_back(j);
+      j = holder(j);
+    }
+    if (j != i || cycle.size() < 2) continue;
+    if (*std::min_element(cycle.begin(), cycle.end()) != i) continue;  // each cycle once
+    // leaving vehicles first, then rotating, then entering; lower id first among equals
+    std::vector<size_t> order = cycle;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      const int ra = release_rank(state_.phase[a]);
+      const int rb = release_rank(state_.phase[b]);
+      if (ra != rb) return ra > rb;
+      return trips_[static_cast<size_t>(state_.trip[a])].id <
+             trips_[static_cast<size_t>(state_.trip[b])].id;
+    });
+    for (size_t a : order)
+      if (try_release(a, holder(a))) break;
   }
   return released;
 }

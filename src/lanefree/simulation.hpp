@@ -3,18 +3,18 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <limits>
 #include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
-#include <deque>
-
 #include "lanefree/controllers.hpp"
 #include "lanefree/corridor.hpp"
 #include "lanefree/density.hpp"
 #include "lanefree/geometry.hpp"
+#include "lanefree/orientation.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/safety.hpp"
 #include "lanefree/spatial_grid.hpp"
@@ -33,6 +33,14 @@ struct Model {
   std::vector<Corridor> corridors;  // index origin * branch_count + destination
   BodyOffsets offsets;
   std::vector<Sector> sectors;  // per entrance, for rho_sec of (20)
+  // per exit branch: the exit arc of a narrow exit (active = false: (27) alone, D33)
+  struct ExitArc {
+    bool active = false;
+    ExitApproach approach;
+    double start_radius = 0.0;  // m, radius of the arc's start, the target of (27)
+    double start_lag = 0.0;     // rad, polar angle from the arc's start to the exit point
+  };
+  std::vector<ExitArc> exit_arcs;
   double rho_max = 0.0;         // (18)
   // m: beyond this front-to-front distance the potential (11) is below
   // simulation.interaction_tolerance of its peak, and the pair is not evaluated
