@@ -313,6 +313,27 @@ TEST(Boundary, HeadOnApproachIsStillBounded) {
   EXPECT_TRUE(cb0.lo > c_max || cb0.hi < -c_max) << cb0.lo << " " << cb0.hi;
 }
 
+TEST(Boundary, RoadCornerAheadOfTheFrontBoundsATurnTowardsIt) {
+  // a road corner (an exit edge meeting the outer circle) 1.5 m ahead of the front
+  // and 0.3 m outside the right side: a right turn is bounded before the corner is
+  // beside the body (at 7 m/s the body covers 0.7 m a step; decisions.md D7)
+  const VehicleParams vp = vehicle();
+  const BodyOffsets off = offsets();
+  BoundarySet set;
+  const double side = 0.5 * vp.width + off.margin;
+  set.add_corner({{vp.length + 1.5, -(side + 0.3)}, true});
+  const CurvatureBounds cb =
+      boundary_bounds(obs_of(VehicleState{0.0, 0.0, 0.0, 7.0}), set, BoundaryParams{}, off);
+  EXPECT_NEAR(cb.lo, -BoundaryParams{}.kappa * 0.3 / (vp.length + 1.5), 1e-12);
+  EXPECT_GT(cb.hi, 1e8);
+  // beyond 2 m ahead of the front it is left to later steps
+  BoundarySet far;
+  far.add_corner({{vp.length + 2.5, -(side + 0.3)}, true});
+  EXPECT_LT(
+      boundary_bounds(obs_of(VehicleState{0.0, 0.0, 0.0, 7.0}), far, BoundaryParams{}, off).lo,
+      -1e8);
+}
+
 struct CircleCase {
   double v;
   double s_deg;  // initial deviation from the counter-clockwise circular angle

@@ -462,7 +462,7 @@ TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
   {
     const Corridor c = corridor(0, 1);
     const BoundarySet set = boundary_set(g, c, Zone::Ring, deg2rad(15.0), o);
-    ASSERT_EQ(set.group_count, 5);
+    ASSERT_EQ(set.group_count, 6);
     EXPECT_FALSE(set.groups[0].gated);  // entry edge or circle
     EXPECT_TRUE(set.groups[1].gated);   // exit mouth of Friedland
     const Branch& f = g.branch(1);
@@ -472,6 +472,10 @@ TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
     EXPECT_EQ(set.groups[4].member[0].kind, Constraint::Kind::OutsideCircle);
     EXPECT_NEAR(set.groups[4].member[0].radius, 65.1, 1e-12);
     EXPECT_FALSE(set.groups[4].hard);
+    // and the island, hard, should the soft arc give way
+    EXPECT_EQ(set.groups[5].member[0].kind, Constraint::Kind::OutsideCircle);
+    EXPECT_NEAR(set.groups[5].member[0].radius, o.inner_radius, 1e-12);
+    EXPECT_TRUE(set.groups[5].hard);
     ASSERT_EQ(set.corner_count, 2);
     EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
     EXPECT_NEAR(norm(set.corners[1].q), kRout, 1e-9);

@@ -236,7 +236,7 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     const double l = dot(rel, h);
     const double e = dot(rel, hn);
     const double side = 0.5 * off.width + off.margin;
-    if (l <= 1e-3 || l > sigma + 1.0) continue;
+    if (l <= 1e-3 || l > sigma + 2.0) continue;
     if (cc.right_side) {
       if (e >= 0.0 || e < -(side + 3.0)) continue;
       const double g = -side - e;  // >= 0 while the corner is clear of the right side

@@ -254,6 +254,8 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     case OdKind::NextBranch:
       if (zone == Zone::EntryBranch) break;
       set.add(single(circle(Constraint::Kind::OutsideCircle, c.arc_radius + m), false));
+      // the island bounds the body as for the other kinds, should the soft arc give way
+      if (zone == Zone::Ring) set.add(single(island, true));
       break;
     case OdKind::Invisible:
       if (zone == Zone::EntryBranch) break;

@@ -185,9 +185,9 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
   // a next-branch OD enters where the arc would start: (27) alone
   if (!ea.active || m.corridor(origin, destination).kind == OdKind::NextBranch)
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
-  const double rem_start = remaining - ea.start_lag;
   const double circular = phi + 0.5 * kPi;
   const ExitArcSample arc = exit_arc_sample(p, ea.approach);
+  const double rem_start = remaining - ea.start_lag;
   if (!arc.in_zone &&
       rem_start <= 0.0)  // past the mouth: (27) to the exit point, as without the arc
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
@@ -775,12 +775,19 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
   constexpr double kHorizon = 1.5;  // s, its path must stay clear of the other for this long
   constexpr double kClear = 0.2;    // m, by at least this
   constexpr int kLeader = static_cast<int>(ConflictKind::Leader);
+  constexpr int kCross = static_cast<int>(ConflictKind::CrossPoint);
+  // a vehicle is held by the obstacle its safety limit (leader or cross-point) or
+  // the contact guard names
+  auto held = [&](size_t a) {
+    const int c = state_.conflict[a];
+    return (c == kLeader || c == kCross || c == kContactConflict) && state_.conflict_with[a] >= 0;
+  };
   std::vector<int> index_of(trips_.size(), -1);
   for (size_t i = 0; i < n; ++i)
     index_of[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
         static_cast<int>(i);
   auto holds = [&](size_t a, size_t b) {
-    return (state_.conflict[a] == kLeader || state_.conflict[a] == kContactConflict) && state_.conflict_with[a] >= 0 &&
+    return held(a) &&
            index_of[static_cast<size_t>(state_.conflict_with[a])] == static_cast<int>(b) &&
            state_.v[a] < kSlow;
   };
@@ -834,9 +841,7 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
   };
   // the vehicle that holds a (leader or contact) while a is slow, or n
   auto holder = [&](size_t a) -> size_t {
-    if ((state_.conflict[a] != kLeader && state_.conflict[a] != kContactConflict) ||
-        state_.conflict_with[a] < 0)
-      return n;
+    if (!held(a)) return n;
     const int jj = index_of[static_cast<size_t>(state_.conflict_with[a])];
     if (jj < 0 || !holds(a, static_cast<size_t>(jj))) return n;
     return static_cast<size_t>(jj);
