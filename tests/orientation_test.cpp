@@ -209,11 +209,10 @@ TEST(ExitArc, SampleZoneWeightAndSteepChords) {
   ea.theta_axis = 0.0;
   ea.a = {1.0, 0.0};
   ea.n = {0.0, 1.0};
-  ea.lat_lo = ea.lat_hi = -2.2;
-  ea.outer_radius = 84.0;
+  const Vec2 m{std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
+  ea.mouth = m;
   ea.far = 20.0;
   ea.near = 11.0;
-  const Vec2 m{std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
   // beyond `far`, past the mouth along the axis, or on its counter-clockwise side: not in the zone
   EXPECT_FALSE(exit_arc_sample(m - Vec2{15.0, 15.0}, ea).in_zone);
   EXPECT_FALSE(exit_arc_sample(m + Vec2{0.5, -3.0}, ea).in_zone);

@@ -64,10 +64,7 @@ double exit_arc_radius(Vec2 p, Vec2 m, double theta_axis) {
 
 ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
   ExitArcSample out;
-  const double R = ea.outer_radius;
-  const double lat = 0.5 * (ea.lat_lo + ea.lat_hi);
-  const Vec2 m = std::sqrt(std::max(R * R - lat * lat, 0.0)) * ea.a + lat * ea.n;
-  const Vec2 d = m - p;
+  const Vec2 d = ea.mouth - p;
   const double da = dot(d, ea.a);
   const double dn = dot(d, ea.n);
   out.distance = norm(d);
@@ -79,7 +76,7 @@ ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
   // property: heading = axis + 2 chord angle)
   const double chord = std::min(std::atan2(dn, da), kMaxChord);
   out.heading = wrap_pi(ea.theta_axis + 2.0 * chord);
-  out.radius = exit_arc_radius(p, m, ea.theta_axis);
+  out.radius = exit_arc_radius(p, ea.mouth, ea.theta_axis);
   return out;
 }
 

@@ -36,16 +36,13 @@ struct ExitApproach {
   double theta_axis = 0.0;  // rad, outbound axis of the exit branch
   Vec2 a;                   // axis direction
   Vec2 n;                   // left normal of the axis
-  double lat_lo = 0.0;      // m, range of the mouth point's lateral position (p.n)
-  double lat_hi = 0.0;
-  double outer_radius = 0.0;
-  double far = 30.0;   // m from the mouth point: (27) only beyond, blend inside
-  double near = 12.0;  // m: the exit arc only inside
+  Vec2 mouth;               // m, mouth point: where the arc ends, along the axis
+  double far = 30.0;        // m from the mouth point: (27) only beyond, blend inside
+  double near = 12.0;       // m: the exit arc only inside
 };
 
-// The exit arc at p, if p is in its zone: upstream (clockwise) of the mouth point m,
-// short of it along the axis, and closer to it than `far`. The mouth point is the
-// centre of the allowed lateral range on the outer circle.
+// The exit arc at p, if p is in its zone: upstream (clockwise) of the mouth point,
+// short of it along the axis, and closer to it than `far`.
 struct ExitArcSample {
   bool in_zone = false;
   double weight = 0.0;    // 0 at `far` from m, 1 inside `near`

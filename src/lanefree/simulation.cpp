@@ -45,7 +45,7 @@ Model::Model(const ScenarioDef& def)
     const Vec2 mouth = std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
     const Vec2 start = mouth - rho * b.a - rho * b.n;
     ea.approach = {
-        b.angle, b.a, b.n, lat, lat, R, std::sqrt(2.0) * rho + 0.75 * rho, std::sqrt(2.0) * rho};
+        b.angle, b.a, b.n, mouth, std::sqrt(2.0) * rho + 0.75 * rho, std::sqrt(2.0) * rho};
     ea.start_radius = norm(start);
     ea.start_lag = wrap_pi(b.exit_point - std::atan2(start.y, start.x));
     exit_arcs.push_back(ea);
@@ -173,6 +173,14 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
   }
 }
 
+// The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
+// a next-branch OD enters where the arc would start, so it keeps (27) alone (D33).
+const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
+  const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
+  if (!ea.active || m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
+  return &ea;
+}
+
 // The desired deviation on the ring at p: (27) towards the exit point, or for a
 // narrow exit (27) towards the start of the exit arc, then the arc (D33).
 // `remaining` is the angle left to the exit point (rad).
@@ -181,19 +189,18 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
   const Roundabout& g = m.geometry;
   const double r = norm(p);
   const double phi = std::atan2(p.y, p.x);
-  const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
-  // a next-branch OD enters where the arc would start: (27) alone
-  if (!ea.active || m.corridor(origin, destination).kind == OdKind::NextBranch)
+  const Model::ExitArc* ea = exit_arc_of(m, origin, destination);
+  if (ea == nullptr)
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
   const double circular = phi + 0.5 * kPi;
-  const ExitArcSample arc = exit_arc_sample(p, ea.approach);
-  const double rem_start = remaining - ea.start_lag;
-  if (!arc.in_zone &&
-      rem_start <= 0.0)  // past the mouth: (27) to the exit point, as without the arc
+  const ExitArcSample arc = exit_arc_sample(p, ea->approach);
+  const double rem_start = remaining - ea->start_lag;
+  // past the mouth: (27) to the exit point, as without the arc
+  if (!arc.in_zone && rem_start <= 0.0)
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
   // (27) towards the arc's start; past it, along the ring's tangent until the arc takes over
   const double s27 = rem_start > 0.0 ? desired_deviation(alpha, r, phi, rem_start, g.inner_radius(),
-                                                         ea.start_radius)
+                                                         ea->start_radius)
                                      : 0.0;
   if (!arc.in_zone) return s27;
   return wrap_pi(s27 + arc.weight * wrap_pi(arc.heading - (circular + s27)));
@@ -216,12 +223,11 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
   // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
-  if (ring && m.exit_arcs[static_cast<size_t>(ego.destination)].active &&
-      cor.kind != OdKind::NextBranch) {
-    const ExitArcSample arc =
-        exit_arc_sample(p, m.exit_arcs[static_cast<size_t>(ego.destination)].approach);
+  const Model::ExitArc* exit_arc = ring ? exit_arc_of(m, ego.origin, ego.destination) : nullptr;
+  if (exit_arc != nullptr) {
+    const ExitApproach& ea = exit_arc->approach;
+    const ExitArcSample arc = exit_arc_sample(p, ea);
     if (arc.in_zone) {
-      const auto& ea = m.exit_arcs[static_cast<size_t>(ego.destination)].approach;
       const double a = P.corridor.exit_arc_accel;
       const double v_arc = std::sqrt(
           a * (std::min(arc.radius, 4.0 * ea.near) + 2.0 * std::max(0.0, arc.distance - ea.near)));
@@ -786,11 +792,6 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
   for (size_t i = 0; i < n; ++i)
     index_of[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
         static_cast<int>(i);
-  auto holds = [&](size_t a, size_t b) {
-    return held(a) &&
-           index_of[static_cast<size_t>(state_.conflict_with[a])] == static_cast<int>(b) &&
-           state_.v[a] < kSlow;
-  };
   // try to let `a` move on without `b` in its obstacles: a creep whose path over
   // the horizon keeps clear of b's body
   auto try_release = [&](size_t a, size_t b) {
@@ -839,12 +840,11 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     released.push_back(a);
     return true;
   };
-  // the vehicle that holds a (leader or contact) while a is slow, or n
+  // the vehicle that holds a while a is slow, or n
   auto holder = [&](size_t a) -> size_t {
-    if (!held(a)) return n;
+    if (!held(a) || state_.v[a] >= kSlow) return n;
     const int jj = index_of[static_cast<size_t>(state_.conflict_with[a])];
-    if (jj < 0 || !holds(a, static_cast<size_t>(jj))) return n;
-    return static_cast<size_t>(jj);
+    return jj < 0 ? n : static_cast<size_t>(jj);
   };
   // cycles of holds (two vehicles holding each other, or a ring of up to kMaxCycle)
   constexpr int kMaxCycle = 6;

@@ -6,34 +6,22 @@ Run with:  /usr/bin/python3 -m unittest discover -s tests/figures
 import json
 import math
 import os
-import shutil
 import struct
 import subprocess
-import sys
-import tempfile
 import unittest
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
+from fixtures import BRANCHES, INNER, OUTER, PNG_SIGNATURE, PYTHON, ROOT, TempDirTestCase
+
 SCRIPT = os.path.join(ROOT, "scripts", "figures.py")
-PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
 
 OUTPUTS = ["paths.png", "speed.png", "acceleration.png", "steering.png"]
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 # Colour of the first vehicle drawn (matplotlib's tab10 blue) and of the road fill.
 FIRST_COLOUR = (0x1F, 0x77, 0xB4)
 ROAD_COLOUR = (0xDC, 0xDC, 0xDC)
 
-INNER, OUTER = 20.0, 35.0
-BRANCHES = [
-    {"name": "East", "angle_deg": 0.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "North", "angle_deg": 90.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "West", "angle_deg": 180.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "South", "angle_deg": 270.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-]
 VEH_LENGTH = 4.0
 
 
@@ -142,13 +130,12 @@ def leftovers(path):
     return sorted(n for n in os.listdir(path) if n.startswith(".") or n.endswith(".tmp"))
 
 
-class FiguresTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.mkdtemp(prefix="lanefree-figures-")
-        self.run_dir = os.path.join(self.tmp, "run")
+class FiguresTest(TempDirTestCase):
+    prefix = "lanefree-figures-"
 
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
+    def setUp(self):
+        super().setUp()
+        self.run_dir = os.path.join(self.tmp, "run")
 
     def assertOk(self, proc):
         self.assertEqual(proc.returncode, 0, f"stdout:\n{proc.stdout}\nstderr:\n{proc.stderr}")

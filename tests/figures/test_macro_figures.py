@@ -6,26 +6,15 @@ Run with:  /usr/bin/python3 -m unittest discover -s tests/figures
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import unittest
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
+from fixtures import BRANCHES, INNER, OUTER, PNG_SIGNATURE, PYTHON, ROOT, TempDirTestCase
+
 FIGURES = os.path.join(ROOT, "scripts", "macro_figures.py")
 VERIFY = os.path.join(ROOT, "scripts", "verify.py")
-PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
-INNER, OUTER = 20.0, 35.0
-BRANCHES = [
-    {"name": "East", "angle_deg": 0.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "North", "angle_deg": 90.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "West", "angle_deg": 180.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-    {"name": "South", "angle_deg": 270.0, "entry_width": 6.0, "exit_width": 5.0, "length": 30.0},
-]
 HEADER = ("t_start,t_end,on_roundabout,exited,mean_speed,flow_vph,entered,released,queued,"
           "max_queue,on_network")
 
@@ -83,15 +72,8 @@ def is_png(path):
         return f.read(8) == PNG_SIGNATURE
 
 
-class MacroFiguresTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.mkdtemp(prefix="macro-figures-test-")
-
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def path(self, *parts):
-        return os.path.join(self.tmp, *parts)
+class MacroFiguresTest(TempDirTestCase):
+    prefix = "macro-figures-test-"
 
     def test_one_run_writes_three_pngs_into_the_run_dir(self):
         make_run(self.path("a"), [2, 8, 12, 5], [3, 9, 10, 4], [11.0, 7.0, 5.5, 9.0], busy_t=150.0)
@@ -166,15 +148,8 @@ class MacroFiguresTest(unittest.TestCase):
                 self.assertEqual(f1.read(), f2.read(), name)
 
 
-class VerifyTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.mkdtemp(prefix="verify-test-")
-
-    def tearDown(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def path(self, *parts):
-        return os.path.join(self.tmp, *parts)
+class VerifyTest(TempDirTestCase):
+    prefix = "verify-test-"
 
     def test_measures(self):
         sys.path.insert(0, os.path.join(ROOT, "scripts"))
