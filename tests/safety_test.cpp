@@ -169,6 +169,92 @@ SafetyResult limit(const MotionObs& ego, const std::vector<MotionObs>& obs, bool
   return safety_limit(ego, obs, SafetyParams{}, VehicleParams{}, ring, kOuter, rotating_priority);
 }
 
+// ---------------------------------------------------------------- D34 spirals
+
+TEST(SafetyRingCross, CircleAndSpiralMeetWhereTheSpiralReachesTheRadius) {
+  // i circular on r = 60 at phi = 0; j at r = 70, phi = 0.05 heading 20 deg inward of
+  // its circle: ln r falls by tan(20 deg) per radian, so it reaches r = 60 at
+  // phi = 0.05 + ln(70/60) / tan(20 deg)
+  const Vec2 fi = 60.0 * unit(0.0);
+  const Vec2 fj = 70.0 * unit(0.05);
+  const double s = deg2rad(20.0);
+  Vec2 x;
+  ASSERT_TRUE(ring_cross_point(fi, 0.0, fj, s, x));
+  EXPECT_NEAR(norm(x), 60.0, 1e-9);
+  EXPECT_NEAR(std::atan2(x.y, x.x), 0.05 + std::log(70.0 / 60.0) / std::tan(s), 1e-12);
+  // the same point seen from j
+  Vec2 y;
+  ASSERT_TRUE(ring_cross_point(fj, s, fi, 0.0, y));
+  EXPECT_NEAR(norm(y - x), 0.0, 1e-9);
+}
+
+TEST(SafetyRingCross, TheSpiralFindsACrossingTheStraightLineMisses) {
+  // dense seed 4, t = 49 s: a vehicle at r = 78.3 cutting 28 deg inward across
+  // one circling at r = 67.6. Its straight line never comes closer to the centre
+  // than 78.3 cos 28 deg = 69.1 m, yet holding its angle to the circle it reaches
+  // r = 67.6 about 16 deg further on
+  const Vec2 fj = 78.3 * unit(deg2rad(38.9));
+  const double s = deg2rad(28.0);
+  Vec2 roots[2];
+  EXPECT_EQ(circle_line_crossings(67.6, fj, deg2rad(38.9) + 0.5 * kPi + s, roots), 0);
+  Vec2 x;
+  ASSERT_TRUE(ring_cross_point(67.6 * unit(deg2rad(29.8)), 0.0, fj, s, x));
+  EXPECT_NEAR(norm(x), 67.6, 1e-9);
+  EXPECT_NEAR(rad2deg(std::atan2(x.y, x.x)) - 38.9, rad2deg(std::log(78.3 / 67.6) / std::tan(s)),
+              1e-9);
+  EXPECT_NEAR(rad2deg(std::log(78.3 / 67.6) / std::tan(s)), 15.9, 0.1);
+}
+
+TEST(SafetyRingCross, ParallelSpiralsAndCrossingsBehindOrFarAheadDoNotCount) {
+  Vec2 x;
+  // two circles, and two spirals at the same angle, never meet
+  EXPECT_FALSE(ring_cross_point(60.0 * unit(0.0), 0.0, 70.0 * unit(0.1), 0.0, x));
+  EXPECT_FALSE(ring_cross_point(60.0 * unit(0.0), 0.3, 70.0 * unit(0.1), 0.3, x));
+  // j moving outward away from i's circle: the paths met behind both
+  EXPECT_FALSE(ring_cross_point(60.0 * unit(0.0), 0.0, 70.0 * unit(0.1), -0.3, x));
+  // a meeting more than half a turn ahead is no conflict of the short-term paths
+  EXPECT_FALSE(ring_cross_point(60.0 * unit(0.0), 0.0, 61.0 * unit(0.0), 0.005, x));
+  // two spirals: j inside, steeper outward, catches up with i's spiral
+  ASSERT_TRUE(ring_cross_point(72.9 * unit(deg2rad(191.2)), deg2rad(-20.0),
+                               66.5 * unit(deg2rad(192.1)), deg2rad(-33.0), x));
+  EXPECT_NEAR(norm(x),
+              72.9 * std::exp(std::tan(deg2rad(20.0)) *
+                              (std::atan2(x.y, x.x) - deg2rad(191.2) + 2.0 * kPi)),
+              1e-6);
+}
+
+TEST(SafetyLimit, RingVehicleCuttingInwardIsACrossingForTheLaterOne) {
+  // the case of the test above through safety_limit: the circling vehicle (ego)
+  // would reach the spiral's crossing later and yields; the straight line had
+  // found no crossing at all
+  MotionObs ego = circular_obs(1, 67.6 - 4.2, deg2rad(29.8), 8.0);
+  ego.on_ring = true;
+  MotionObs cut =
+      straight_obs(2, 78.3 * unit(deg2rad(38.9)), deg2rad(38.9) + 0.5 * kPi + deg2rad(28.0), 8.0);
+  cut.on_ring = true;
+  const SafetyResult r = limit(ego, {cut}, true);
+  EXPECT_EQ(r.kind, ConflictKind::CrossPoint);
+  EXPECT_EQ(r.obstacle, 2);
+  EXPECT_EQ(limit(cut, {ego}, true).kind, ConflictKind::None);
+}
+
+TEST(SafetyLimit, AGiveWayHoldsUntilTheOtherWaitsOnTheOneGivingWay) {
+  // a and b cross; a arrives first (b yields by arrival times)
+  MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 10.0);           // 15.8 m from (20, 0)
+  MotionObs b = straight_obs(2, {20.0, -15.0}, 0.5 * kPi, 10.0);  // 10.8 m
+  a.v = 20.0;
+  ASSERT_EQ(limit(a, {b}, true).kind, ConflictKind::None);
+  // a gave way to b in the last step: it goes on giving way though now first
+  a.yields_to = 2;
+  EXPECT_EQ(limit(a, {b}, true).kind, ConflictKind::CrossPoint);
+  // and b, seeing that, does not yield
+  EXPECT_EQ(limit(b, {a}, true).kind, ConflictKind::None);
+  // unless b itself waits on a (its last conflict): then arrival times decide again
+  b.held_by = 1;
+  EXPECT_EQ(limit(a, {b}, true).kind, ConflictKind::None);
+  EXPECT_EQ(limit(b, {a}, true).kind, ConflictKind::CrossPoint);
+}
+
 double gap_to_body(const MotionObs& ego, const MotionObs& ob) {
   const VehicleParams vp;
   Vec2 c[4];

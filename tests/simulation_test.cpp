@@ -158,7 +158,10 @@ TEST(SimulationStopLine, EnteringVehicleWaitsBeforeTheRingWhileItsSectorIsJammed
   // sector jams it, the entering vehicle from branch 0 must hold its front
   // outside the outer circle while (20) is at its floor, stop there, and go on later
   ScenarioDef sc = etoile();
+  // (a sector reaching 60 deg upstream is jammed by the ring vehicles before the
+  // entering one comes close, so that it can still stop at the line)
   sc.params.density.sector_jam_density = 1e-4;
+  sc.params.density.sector_upstream_deg = 60.0;
   sc.params.release.random_lateral = false;
   sc.demand.vehicles = {demand(0.0, 11, 5), demand(0.0, 10, 5), demand(3.0, 0, 6),
                         demand(3.0, 11, 5), demand(6.0, 11, 5)};
@@ -182,6 +185,65 @@ TEST(SimulationStopLine, EnteringVehicleWaitsBeforeTheRingWhileItsSectorIsJammed
   EXPECT_EQ(o.audit.collision_events, 0);
   EXPECT_EQ(o.audit.unfinished, 0);
   EXPECT_EQ(o.trips[2].exit_branch, 6);
+}
+
+// one vehicle appended to a hand-made world state
+void push(WorldState& s, Vec2 p, double theta, double v, Phase ph, int conflict = 0, int with = -1,
+          bool line_held = false) {
+  s.x.push_back(p.x);
+  s.y.push_back(p.y);
+  s.theta.push_back(theta);
+  s.v.push_back(v);
+  s.phase.push_back(ph);
+  s.conflict.push_back(conflict);
+  s.conflict_with.push_back(with);
+  s.line_held.push_back(line_held ? 1 : 0);
+  s.line_lifted.push_back(0);
+}
+
+TEST(SimulationStopLine, ASlowRingVehicleWaitingOnALineHeldOneLiftsItsLine) {
+  // decisions.md D19: ids 7 (held at the line), 8 (on the ring, waiting on 7),
+  // 9 (entering, queued behind 7), 10 (on the ring, moving, also naming 7)
+  constexpr int kLeader = static_cast<int>(ConflictKind::Leader);
+  WorldState s;
+  push(s, {89.0, 2.0}, kPi, 0.0, Phase::EntryBranch, 0, -1, true);
+  push(s, {80.0, -6.0}, 0.5 * kPi + 0.6, 0.3, Phase::RingExiting, kLeader, 7);
+  push(s, {97.0, 2.0}, kPi, 0.0, Phase::EntryBranch, kLeader, 7);
+  push(s, {78.0, 10.0}, 0.5 * kPi, 5.0, Phase::Rotating, kLeader, 7);
+  const std::vector<int> ids{7, 8, 9, 10};
+  EXPECT_EQ(stop_lines_to_lift(s, ids, 11, 1.0), std::vector<size_t>{0});
+  // a queue on the branch alone, or a ring vehicle still moving, lifts nothing
+  s.conflict[1] = 0;
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+  // nor does a waiting ring vehicle once the line is lifted, or when it is not held
+  s.conflict[1] = kLeader;
+  s.line_lifted[0] = 1;
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+  s.line_lifted[0] = 0;
+  s.line_held[0] = 0;
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+}
+
+TEST(SimulationRelease, StartsNoFasterThanItCanStopBehindAVehicleOfItsHalf) {
+  // decisions.md D11: release on branch 0 at lateral 2 m, set speed 12 m/s
+  const ScenarioDef sc = etoile();
+  const Model m(sc);
+  const Branch& b = m.geometry.branch(0);
+  const Params& P = m.params();
+  const Vec2 p = b.end_along * b.a + 2.0 * b.n;
+  auto start_speed = [&](double ahead, double lateral_off, double v_other) {
+    WorldState s;
+    push(s, p - ahead * b.a + lateral_off * b.n, b.angle + kPi, v_other, Phase::EntryBranch);
+    return release_speed(s, b, p, 2.0, 12.0, P);
+  };
+  // straight ahead: that vehicle's speed
+  EXPECT_DOUBLE_EQ(start_speed(20.0, 0.5, 5.0), 5.0);
+  // standing 10 m ahead, 3 m to the side: stops 1 m behind it at F_min
+  EXPECT_NEAR(start_speed(10.0, 3.0, 0.0), std::sqrt(2.0 * 4.0 * (10.0 - 4.2 - 1.0)), 1e-12);
+  // far to the side, far ahead or behind: the set speed
+  EXPECT_DOUBLE_EQ(start_speed(10.0, 6.0, 0.0), 12.0);
+  EXPECT_DOUBLE_EQ(start_speed(45.0, 0.0, 0.0), 12.0);
+  EXPECT_DOUBLE_EQ(start_speed(-5.0, 0.0, 0.0), 12.0);
 }
 
 // Heading off the exit axis (rad) when the body front crosses the outer circle, for

@@ -36,6 +36,23 @@ int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]) {
   return 2;
 }
 
+bool ring_cross_point(Vec2 front_i, double s_i, Vec2 front_j, double s_j, Vec2& out) {
+  // u = ln r falls by k = tan(s) per radian of counter-clockwise travel
+  const double ki = std::tan(s_i);
+  const double kj = std::tan(s_j);
+  if (std::abs(ki - kj) < 1e-9) return false;  // parallel in (phi, ln r): concentric or alike
+  const double ui = std::log(norm(front_i));
+  const double uj = std::log(norm(front_j));
+  const double phi_i = std::atan2(front_i.y, front_i.x);
+  const double dj = wrap_pi(std::atan2(front_j.y, front_j.x) - phi_i);  // j's start, from i's
+  // ui - ki a = uj - kj (a - dj)
+  const double a = (uj - ui + kj * dj) / (kj - ki);
+  if (a < 0.0 || a < dj || a >= kPi) return false;
+  const double r = std::exp(ui - ki * a);
+  out = {r * std::cos(phi_i + a), r * std::sin(phi_i + a)};
+  return true;
+}
+
 namespace {
 
 // m, lateral margin beside the ego's width within which an oncoming body is in its path
@@ -47,12 +64,25 @@ constexpr double kTurnBandSpeed = 2.5;  // m/s
 // counter-clockwise angle from a to b in [0, 2pi)
 double ccw_angle(Vec2 a, Vec2 b) { return wrap_2pi(std::atan2(b.y, b.x) - std::atan2(a.y, a.x)); }
 
+// a motion on the ring: its angle to the counter-clockwise circle through its
+// front (0 for a circular one); beyond kMaxSpiral the straight line predicts it
+constexpr double kMaxSpiral = 1.4835;  // rad, 85 deg
+double ring_angle(const MotionObs& m) {
+  if (m.circular) return 0.0;
+  return wrap_pi(m.theta_d - std::atan2(m.front.y, m.front.x) - 0.5 * kPi);
+}
+
 bool ahead_on_line(Vec2 from, double theta, Vec2 x) { return dot(x - from, unit(theta)) > 0.0; }
 bool ahead_on_circle(Vec2 from, Vec2 x) { return ccw_angle(from, x) < kPi; }
 
 // does the ego have to give way to the obstacle at a crossing?
 bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority) {
   if (ego.entering != obs.entering) return rotating_priority ? ego.entering : obs.entering;
+  // a give-way already decided holds while the crossing lasts (D34): arrival
+  // times swap as soon as the one that gives way slows down. Not when the other
+  // is itself waiting on the one giving way: that would hold both for good
+  if (ego.yields_to == obs.id && obs.held_by != ego.id) return true;
+  if (obs.yields_to == ego.id && ego.held_by != obs.id) return false;
   // same class: the one that reaches the crossing later gives way (ties: larger id)
   const double t_ego = d_ego / std::max(ego.v, 0.5);
   const double t_obs = d_obs / std::max(obs.v, 0.5);
@@ -162,6 +192,14 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     int nc = 0;
     if (!crossings) {
       // beyond the crossing vicinity: only a leader can matter
+    } else if (ego.on_ring && ob.on_ring && std::abs(ring_angle(ego)) < kMaxSpiral &&
+               std::abs(ring_angle(ob)) < kMaxSpiral) {
+      // both on the ring: spirals and circles (D34)
+      Vec2 x;
+      // exiting paths meet up to a body length into the mouth
+      if (ring_cross_point(ego.front, ring_angle(ego), ob.front, ring_angle(ob), x) &&
+          norm(x) <= outer_radius + vp.length)
+        cand[nc++] = x;
     } else if (!ego.circular && !ob.circular) {
       Vec2 x;
       if (skewed_cross_point(ego.front, ego.theta_d, ob.front, ob.theta_d, x) && norm(x) <= outer_radius &&

@@ -22,6 +22,10 @@ struct MotionObs {
   double theta_d = 0.0;  // desired orientation (rad): the direction of a skewed motion
   bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
   bool entering = false; // still entering (entry branch or ring entering phase)
+  bool on_ring =
+      false;           // in a ring phase: a skewed motion keeps its angle to the circle (a spiral)
+  int yields_to = -1;  // id of the vehicle it gave way to at a cross-point in the last step
+  int held_by = -1;    // id of the vehicle its F was lowered for in the last step (any conflict)
   // 1/m, of the rear-axle path under the last steering command: tan(delta) / sigma
   double curvature = 0.0;
 };
@@ -39,6 +43,13 @@ struct SafetyResult {
 bool skewed_cross_point(Vec2 pi, double theta_i, Vec2 pj, double theta_j, Vec2& out);
 // Crossings of a circle of radius r about the origin with a line (46)-(48); returns the number of roots.
 int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]);
+
+// Cross-point of two motions on the ring (decisions.md D34). A motion that keeps
+// the angle s to the counter-clockwise circle through its front runs on a
+// logarithmic spiral, r = r0 exp(-tan(s) (phi - phi0)): a straight line in
+// (phi, ln r). A circular motion (s = 0) is a horizontal one. The crossing must lie
+// ahead of both fronts, less than half a turn on. `s_i`, `s_j` in (-pi/2, pi/2).
+bool ring_cross_point(Vec2 front_i, double s_i, Vec2 front_j, double s_j, Vec2& out);
 
 // The safety limit for `ego`; `obstacles` excludes the ego. `ring` selects the
 // circular (D0, D1) thresholds, `outer_radius` bounds where cross-points count,

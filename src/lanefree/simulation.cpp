@@ -102,6 +102,9 @@ struct Decision {
   bool crossed = false;
   bool safety_active = false;
   bool numerical = false;
+  bool line_held = false;  // the stop line of D19 lowered F
+  double F_bound =
+      std::numeric_limits<double>::infinity();  // the safety law's and stop line's bound on F
   int conflict = 0;
   int conflict_with = -1;
 };
@@ -116,6 +119,7 @@ struct EgoContext {
   double s_d;       // desired deviation (ring phases), rad
   double s_d_rate;  // rad/s
   double rho_sec;   // density of the sector ahead of the own entrance (entering vehicles)
+  bool line_lifted;  // the stop line of D19 no longer holds this vehicle
   MotionObs motion;
 };
 
@@ -181,6 +185,13 @@ const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
   return &ea;
 }
 
+// The exit arc of a narrow destination exit, or nullptr: its speed cap holds for
+// every OD, next-branch ones included (D33)
+const Model::ExitArc* narrow_exit_of(const Model& m, int destination) {
+  const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
+  return ea.active ? &ea : nullptr;
+}
+
 // The desired deviation on the ring at p: (27) towards the exit point, or for a
 // narrow exit (27) towards the start of the exit arc, then the arc (D33).
 // `remaining` is the angle left to the exit point (rad).
@@ -223,14 +234,19 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
   // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
-  const Model::ExitArc* exit_arc = ring ? exit_arc_of(m, ego.origin, ego.destination) : nullptr;
+  const Model::ExitArc* exit_arc = ring ? narrow_exit_of(m, ego.destination) : nullptr;
   if (exit_arc != nullptr) {
     const ExitApproach& ea = exit_arc->approach;
     const ExitArcSample arc = exit_arc_sample(p, ea);
     if (arc.in_zone) {
       const double a = P.corridor.exit_arc_accel;
-      const double v_arc = std::sqrt(
-          a * (std::min(arc.radius, 4.0 * ea.near) + 2.0 * std::max(0.0, arc.distance - ea.near)));
+      // a next-branch OD is not on the arc: it slows at a down to the speed of a
+      // circle of the arc's radius at the mouth
+      const bool on_arc = exit_arc_of(m, ego.origin, ego.destination) != nullptr;
+      const double v_arc = on_arc
+                               ? std::sqrt(a * (std::min(arc.radius, 4.0 * ea.near) +
+                                                2.0 * std::max(0.0, arc.distance - ea.near)))
+                               : std::sqrt(a * (P.corridor.exit_arc_radius + 2.0 * arc.distance));
       v_star = std::max(std::min(v_star, v_arc), P.density.min_desired_speed);
     }
   }
@@ -241,7 +257,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
     const double v_sec = sector_speed(P.speed.v_star, ego.rho_sec, jam, P.density);  // (20)
     v_star = std::min(v_star, v_sec);
     // (20) at its floor: the sector is jammed, wait before the outer circle (D19)
-    stop_at_line = P.density.entry_stop_line && v_sec <= P.density.min_desired_speed;
+    stop_at_line =
+        P.density.entry_stop_line && !ego.line_lifted && v_sec <= P.density.min_desired_speed;
   }
   d.v_desired = v_star;
 
@@ -290,6 +307,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   if (!sn.obstacles.empty()) {
     const SafetyResult sr =
         safety_limit(ego.motion, sn.obstacles, P.safety, vp, ring, g.outer_radius(), !P.policy.entering_priority);
+    d.F_bound = sr.F_s;
     if (sr.F_s < F) {
       F = sr.F_s;
       d.safety_active = true;
@@ -304,9 +322,11 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
     if (D_line > 0.0 && ego.obs.v * ego.obs.v < 2.0 * std::abs(vp.F_min) * D_line) {
       const double f_line = std::min(P.safety.K1 * D_line - P.safety.K2 * ego.obs.v,
                                      -ego.obs.v * ego.obs.v / (2.0 * D_line));
+      d.F_bound = std::min(d.F_bound, f_line);
       if (f_line < F) {
         F = f_line;
         d.safety_active = true;
+        d.line_held = true;
       }
     }
   }
@@ -379,6 +399,47 @@ bool Simulation::finished() const {
   return next_release_ >= release_order_.size() && state_.size() == 0 && queued() == 0;
 }
 
+std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> ids,
+                                       size_t id_count, double slow) {
+  // the stop line meters entering vehicles while the sector is jammed; when a slow
+  // vehicle on the ring waits on one held there, holding it only keeps the sector
+  // jammed, so it goes on and is not stopped at the line again
+  std::vector<int> index_of(id_count, -1);
+  for (size_t i = 0; i < s.size(); ++i) index_of[static_cast<size_t>(ids[i])] = static_cast<int>(i);
+  std::vector<size_t> out;
+  for (size_t a = 0; a < s.size(); ++a) {
+    if (s.phase[a] == Phase::EntryBranch || s.v[a] >= slow || s.conflict[a] == 0 ||
+        s.conflict_with[a] < 0 || static_cast<size_t>(s.conflict_with[a]) >= id_count)
+      continue;
+    const int b = index_of[static_cast<size_t>(s.conflict_with[a])];
+    if (b < 0) continue;
+    const size_t bb = static_cast<size_t>(b);
+    if (s.line_held[bb] != 0 && s.line_lifted[bb] == 0 &&
+        std::find(out.begin(), out.end(), bb) == out.end())
+      out.push_back(bb);
+  }
+  return out;
+}
+
+double release_speed(const WorldState& s, const Branch& b, Vec2 p, double lateral, double v_set,
+                     const Params& P) {
+  double v0 = v_set;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s.phase[i] != Phase::EntryBranch) continue;
+    const Vec2 q{s.x[i], s.y[i]};
+    const double ahead = dot(q - p, -1.0 * b.a);  // of the new rear, along the inbound axis
+    if (ahead <= 0.0 || ahead > 40.0) continue;
+    const double off = std::abs(b.lateral(q) - lateral);
+    if (off < P.vehicle.width + 1.0) v0 = std::min(v0, s.v[i]);
+    // the NLFC may steer it behind a vehicle that is not straight ahead
+    if (off < 2.0 * P.vehicle.width + P.safety.w_th) {
+      const double gap = std::max(0.0, ahead - P.vehicle.length - 1.0);
+      v0 = std::min(v0, std::sqrt(s.v[i] * s.v[i] + 2.0 * std::abs(P.vehicle.F_min) * gap));
+    }
+  }
+  return v0;
+}
+
 void Simulation::step(std::vector<Row>& rows) {
   rows.clear();
   release();
@@ -395,14 +456,7 @@ void Simulation::add_vehicle(int ti) {
   const Vec2 p = b.end_along * b.a + t.lateral * b.n;
   t.released = true;
   t.entered_time = state_.t;
-  // a vehicle released behind slower traffic starts at that traffic's speed
-  double v0 = t.speed;
-  for (size_t i = 0; i < state_.size(); ++i) {
-    const Vec2 q{state_.x[i], state_.y[i]};
-    if (state_.phase[i] == Phase::EntryBranch && norm(q - p) < 40.0 && dot(q - p, -1.0 * b.a) > 0.0 &&
-        std::abs(b.lateral(q) - t.lateral) < model_->params().vehicle.width + 1.0)
-      v0 = std::min(v0, state_.v[i]);
-  }
+  const double v0 = release_speed(state_, b, p, t.lateral, t.speed, model_->params());
   state_.x.push_back(p.x);
   state_.y.push_back(p.y);
   state_.theta.push_back(wrap_pi(b.angle + kPi));
@@ -421,6 +475,8 @@ void Simulation::add_vehicle(int ti) {
   state_.v_desired.push_back(t.speed);
   state_.conflict.push_back(0);
   state_.conflict_with.push_back(-1);
+  state_.line_held.push_back(0);
+  state_.line_lifted.push_back(0);
 }
 
 void Simulation::remove_vehicle(size_t i) {
@@ -443,6 +499,8 @@ void Simulation::remove_vehicle(size_t i) {
   erase(state_.offroad);
   erase(state_.v_desired);
   erase(state_.conflict);
+  erase(state_.line_held);
+  erase(state_.line_lifted);
   erase(state_.conflict_with);
 }
 
@@ -606,6 +664,7 @@ void Simulation::control(std::vector<Row>& rows) {
   std::vector<MotionObs> motion(n);
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
+  constexpr double kActualSkew = 0.5236;  // rad (30 deg), D34
   for (size_t i = 0; i < n; ++i) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& cor = m.corridor(t.origin, t.destination);
@@ -619,6 +678,10 @@ void Simulation::control(std::vector<Row>& rows) {
     mo.theta = state_.theta[i];
     mo.v = state_.v[i];
     mo.entering = ph == Phase::EntryBranch || ph == Phase::RingEntering;
+    // the state still holds last step's conflicts here
+    if (state_.conflict[i] == static_cast<int>(ConflictKind::CrossPoint))
+      mo.yields_to = state_.conflict_with[i];
+    if (state_.conflict[i] != 0) mo.held_by = state_.conflict_with[i];
     if (zone_of(ph) == Zone::Ring) {
       const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
       const double remaining = std::max(0.0, cor.exit_total - state_.progress[i]);
@@ -634,6 +697,13 @@ void Simulation::control(std::vector<Row>& rows) {
       s_d_rate[i] = wrap_pi(s_d_ahead - s_d[i]) / dt;
       mo.theta_d = pol.phi + 0.5 * kPi + s_d[i];
       mo.circular = std::abs(s_d[i]) < circ_thr;
+      mo.on_ring = true;
+      // a vehicle still heading well off its desired orientation (e.g. just
+      // entering) moves along its heading for now (D34)
+      if (std::abs(wrap_pi(state_.theta[i] - mo.theta_d)) > kActualSkew) {
+        mo.circular = false;
+        mo.theta_d = state_.theta[i];
+      }
     } else {
       const int b = ph == Phase::EntryBranch ? t.origin : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
       mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
@@ -698,6 +768,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    s_d[i],
                    s_d_rate[i],
                    rho_sec[static_cast<size_t>(t.origin)],
+                   state_.line_lifted[i] != 0,
                    motion[i]};
     Decision d = decide(m, ego, {scratch_neighbors_, obstacles, bodies});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
@@ -717,6 +788,7 @@ void Simulation::control(std::vector<Row>& rows) {
     state_.v_desired[i] = d.v_desired;
     state_.conflict[i] = d.conflict;
     state_.conflict_with[i] = d.conflict_with;
+    state_.line_held[i] = d.line_held;
     const int pi = static_cast<int>(state_.phase[i]);
     audit_.max_dev[pi] = std::max(audit_.max_dev[pi], std::abs(d.deviation));
     double theta_max = 0.0;
@@ -739,6 +811,7 @@ void Simulation::control(std::vector<Row>& rows) {
   guard_contacts(newF, newDelta, {});
   const std::vector<size_t> released = release_deadlocks(newF, newDelta, sense_and_decide);
   if (!released.empty()) guard_contacts(newF, newDelta, released);  // a released creep is checked too
+  lift_stop_lines();
   // two-phase update: every command was computed from the same snapshot
   for (size_t i = 0; i < n; ++i) {
     state_.F[i] = newF[i];
@@ -796,39 +869,37 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
   // the horizon keeps clear of b's body
   auto try_release = [&](size_t a, size_t b) {
     Decision d = decide_for(a, b);
+    // the NLFC's own F still feels b's potential at contact range: the creep
+    // accelerates as far as the safety law for the other obstacles lets it
+    d.F = std::min(vp.F_max, d.F_bound);
     d.F = std::min(d.F, (kCreep - state_.v[a]) / dt);
     if (d.F <= 0.0) return false;
-    // b's body grown by the clearance the two have now, at most kClear: the
-    // creep must not bring them closer than that
     const Body now_a{{state_.x[a], state_.y[a]}, state_.theta[a], vp.length, vp.width};
     const Body now_b{{state_.x[b], state_.y[b]}, state_.theta[b], vp.length, vp.width};
-    Body grown{};
-    bool found = false;
-    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear, 0.05 * kClear,
-                     0.02 * kClear, 0.01 * kClear}) {
-      grown = grown_body(now_b, c);
-      if (!bodies_overlap(now_a, grown)) {
-        found = true;
-        break;
-      }
-    }
-    if (!found) return false;
     // the decided steering first, then a creep at full lock to the right or to
-    // the left (turning out of the other's way), which must keep the body on the road
+    // the left (turning out of the other's way), which must keep the body on the
+    // road; each kept clear of b's body grown by a clearance, the largest of the
+    // ladder that the two have now and the path keeps
     const double dmax = deg2rad(vp.delta_max_deg);
     const double tries[3] = {d.delta, -dmax, dmax};
     int chosen = -1;
-    for (int k = 0; k < 3 && chosen < 0; ++k) {
-      VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
-      bool clear = true;
-      for (double tt = 0.0; tt < kHorizon && clear; tt += dt) {
-        const double F = std::min(d.F, (kCreep - s.v) / dt);
-        s = step_exact(s, {F, tries[k]}, vp.length, dt, nullptr);
-        const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
-        if (bodies_overlap(body, grown)) clear = false;
-        if (k > 0 && !m.geometry.body_on_road(body)) clear = false;
+    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear, 0.05 * kClear,
+                     0.02 * kClear, 0.01 * kClear}) {
+      const Body grown = grown_body(now_b, c);
+      if (bodies_overlap(now_a, grown)) continue;
+      for (int k = 0; k < 3 && chosen < 0; ++k) {
+        VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
+        bool clear = true;
+        for (double tt = 0.0; tt < kHorizon && clear; tt += dt) {
+          const double F = std::min(d.F, (kCreep - s.v) / dt);
+          s = step_exact(s, {F, tries[k]}, vp.length, dt, nullptr);
+          const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
+          if (bodies_overlap(body, grown)) clear = false;
+          if (k > 0 && !m.geometry.body_on_road(body)) clear = false;
+        }
+        if (clear) chosen = k;
       }
-      if (clear) chosen = k;
+      if (chosen >= 0) break;
     }
     if (chosen < 0) return false;
     d.delta = tries[chosen];
@@ -871,6 +942,16 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
       if (try_release(a, holder(a))) break;
   }
   return released;
+}
+
+void Simulation::lift_stop_lines() {
+  constexpr double kSlow = 1.0;  // m/s, as for D20
+  std::vector<int> ids(state_.size());
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = trips_[static_cast<size_t>(state_.trip[i])].id;
+  for (size_t b : stop_lines_to_lift(state_, ids, trips_.size(), kSlow)) {
+    state_.line_lifted[b] = 1;
+    ++audit_.stop_lines_lifted;
+  }
 }
 
 void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,

@@ -92,6 +92,10 @@ struct WorldState {
   std::vector<double> v_desired;          // adaptive desired speed of this step
   std::vector<int> conflict;              // safety controller conflict kind of this step (0 none)
   std::vector<int> conflict_with;         // and the vehicle id behind it
+  std::vector<std::uint8_t>
+      line_held;  // this step: an entering vehicle braked for the stop line (D19)
+  std::vector<std::uint8_t>
+      line_lifted;  // the stop line no longer holds it: a ring vehicle waited on it (D19)
   size_t size() const { return x.size(); }
 };
 
@@ -124,6 +128,8 @@ struct Audit {
   std::int64_t safety_active = 0;       // vehicle-steps where the safety controller lowered F
   std::int64_t deadlock_releases = 0;   // vehicle-steps released from a mutual hold (D20)
   std::int64_t contact_guard_brakes = 0; // vehicle-steps braked at F_min by the contact guard (D21)
+  std::int64_t stop_lines_lifted =
+      0;  // entering vehicles let past the stop line for a ring vehicle (D19)
   std::vector<int> max_queue;           // per entrance, vehicles waiting at the branch end
   double queue_vehicle_seconds = 0.0;   // total waiting time at the branch ends
 };
@@ -140,6 +146,19 @@ struct Row {
   int conflict;        // 0 none, 1 cross-point, 2 leader, 3 contact guard: what F was lowered for
   int conflict_with;   // id of the vehicle behind that conflict, -1 if none
 };
+
+// D19: the vehicles held at the stop line (`line_held`, not yet `line_lifted`)
+// that a vehicle on the ring slower than `slow` waits on (its `conflict_with`).
+// `ids[i]` is the vehicle id of index i; ids are below `id_count`.
+std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> ids,
+                                       size_t id_count, double slow);
+
+// Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
+// `b`, set speed `v_set`) may start (decisions.md D11): that of
+// slower traffic straight ahead of it, and never above what stops it 1 m behind
+// any vehicle of its half braking at F_min.
+double release_speed(const WorldState& s, const Branch& b, Vec2 p, double lateral, double v_set,
+                     const Params& P);
 
 class Simulation {
  public:
@@ -176,6 +195,9 @@ class Simulation {
   // (`only` empty: every vehicle, else just those)
   void guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
                       const std::vector<size_t>& only);
+  // an entering vehicle held at the stop line that a slow ring vehicle waits on
+  // is let go from the next step on (D19)
+  void lift_stop_lines();
   void integrate();
   void remove_finished();
 
