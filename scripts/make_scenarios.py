@@ -111,7 +111,10 @@ def rush(name, lines, geo, entering_priority):
         + ("  # entering vehicles first: (20) dropped, amplified potential (Section VI.C)"
            if entering_priority else "  # rotating vehicles first, with (20)"),
         "",
-        "[output]", "macro_interval = 60.0  # s, the paper's 1 min samples", "",
+        "[output]", "macro_interval = 60.0  # s, the paper's 1 min samples", ""] + ([] if entering_priority else [
+        "# 26 min of demand above the ring's capacity: (20) meters harder than the",
+        "# default 0.03 (measured, docs/decisions.md D19)",
+        "[density]", "sector_jam_density = 0.025", ""]) + [
         "[demand.generate]",
         "total = 1600              # vehicles",
         f"duration = {60.0 * len(RUSH_PROFILE):.1f}         # s, {len(RUSH_PROFILE)} min of releases",

@@ -149,7 +149,7 @@ struct DensityParams {
   double min_desired_speed = 0.5;  // m/s, floor of the adaptive desired speed
   // jam density of (20) (0: rho_max of (18)); an entering vehicle for which (20)
   // asks no more than min_desired_speed stops before the outer circle (decisions.md D19)
-  double sector_jam_density = 0.04;
+  double sector_jam_density = 0.03;
   bool entry_stop_line = true;
   double stop_line_margin = 1.0;  // m, body front to the outer circle at the stop line
 };

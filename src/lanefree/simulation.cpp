@@ -917,8 +917,9 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     const int jj = index_of[static_cast<size_t>(state_.conflict_with[a])];
     return jj < 0 ? n : static_cast<size_t>(jj);
   };
-  // cycles of holds (two vehicles holding each other, or a ring of up to kMaxCycle)
-  constexpr int kMaxCycle = 6;
+  // cycles of holds: two vehicles holding each other, or a ring of any length (a
+  // standing queue closed round the island is one, D20)
+  const int kMaxCycle = static_cast<int>(n);
   std::vector<size_t> cycle;
   for (size_t i = 0; i < n; ++i) {
     cycle.assign(1, i);
