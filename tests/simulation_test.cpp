@@ -210,18 +210,19 @@ TEST(SimulationStopLine, ASlowRingVehicleWaitingOnALineHeldOneLiftsItsLine) {
   push(s, {80.0, -6.0}, 0.5 * kPi + 0.6, 0.3, Phase::RingExiting, kLeader, 7);
   push(s, {97.0, 2.0}, kPi, 0.0, Phase::EntryBranch, kLeader, 7);
   push(s, {78.0, 10.0}, 0.5 * kPi, 5.0, Phase::Rotating, kLeader, 7);
-  const std::vector<int> ids{7, 8, 9, 10};
-  EXPECT_EQ(stop_lines_to_lift(s, ids, 11, 1.0), std::vector<size_t>{0});
+  std::vector<int> ids(11, -1);  // id -> index
+  for (int k = 0; k < 4; ++k) ids[static_cast<size_t>(7 + k)] = k;
+  EXPECT_EQ(stop_lines_to_lift(s, ids, 1.0), std::vector<size_t>{0});
   // a queue on the branch alone, or a ring vehicle still moving, lifts nothing
   s.conflict[1] = 0;
-  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 1.0).empty());
   // nor does a waiting ring vehicle once the line is lifted, or when it is not held
   s.conflict[1] = kLeader;
   s.line_lifted[0] = 1;
-  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 1.0).empty());
   s.line_lifted[0] = 0;
   s.line_held[0] = 0;
-  EXPECT_TRUE(stop_lines_to_lift(s, ids, 11, 1.0).empty());
+  EXPECT_TRUE(stop_lines_to_lift(s, ids, 1.0).empty());
 }
 
 TEST(SimulationRelease, StartsNoFasterThanItCanStopBehindAVehicleOfItsHalf) {

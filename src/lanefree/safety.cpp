@@ -66,7 +66,7 @@ double ccw_angle(Vec2 a, Vec2 b) { return wrap_2pi(std::atan2(b.y, b.x) - std::a
 
 // a motion on the ring: its angle to the counter-clockwise circle through its
 // front (0 for a circular one); beyond kMaxSpiral the straight line predicts it
-constexpr double kMaxSpiral = 1.4835;  // rad, 85 deg
+constexpr double kMaxSpiral = deg2rad(85.0);
 double ring_angle(const MotionObs& m) {
   if (m.circular) return 0.0;
   return wrap_pi(m.theta_d - std::atan2(m.front.y, m.front.x) - 0.5 * kPi);
@@ -183,6 +183,8 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
       target_speed = speed;
     }
   };
+  const double s_ego = ring_angle(ego);
+  const bool ego_spiral = ego.on_ring && std::abs(s_ego) < kMaxSpiral;
   for (const MotionObs& ob : obstacles) {
     const double dist = norm(ob.p - ego.p);
     if (dist >= d_leader) continue;
@@ -192,12 +194,12 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     int nc = 0;
     if (!crossings) {
       // beyond the crossing vicinity: only a leader can matter
-    } else if (ego.on_ring && ob.on_ring && std::abs(ring_angle(ego)) < kMaxSpiral &&
-               std::abs(ring_angle(ob)) < kMaxSpiral) {
+    } else if (const double s_ob = ego_spiral && ob.on_ring ? ring_angle(ob) : kPi;
+               std::abs(s_ob) < kMaxSpiral) {
       // both on the ring: spirals and circles (D34)
       Vec2 x;
       // exiting paths meet up to a body length into the mouth
-      if (ring_cross_point(ego.front, ring_angle(ego), ob.front, ring_angle(ob), x) &&
+      if (ring_cross_point(ego.front, s_ego, ob.front, s_ob, x) &&
           norm(x) <= outer_radius + vp.length)
         cand[nc++] = x;
     } else if (!ego.circular && !ob.circular) {

@@ -177,19 +177,18 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
   }
 }
 
-// The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
-// a next-branch OD enters where the arc would start, so it keeps (27) alone (D33).
-const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
-  const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
-  if (!ea.active || m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
-  return &ea;
-}
-
 // The exit arc of a narrow destination exit, or nullptr: its speed cap holds for
 // every OD, next-branch ones included (D33)
 const Model::ExitArc* narrow_exit_of(const Model& m, int destination) {
   const Model::ExitArc& ea = m.exit_arcs[static_cast<size_t>(destination)];
   return ea.active ? &ea : nullptr;
+}
+
+// The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
+// a next-branch OD enters where the arc would start, so it keeps (27) alone (D33).
+const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
+  if (m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
+  return narrow_exit_of(m, destination);
 }
 
 // The desired deviation on the ring at p: (27) towards the exit point, or for a
@@ -399,17 +398,15 @@ bool Simulation::finished() const {
   return next_release_ >= release_order_.size() && state_.size() == 0 && queued() == 0;
 }
 
-std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> ids,
-                                       size_t id_count, double slow) {
+std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
+                                       double slow) {
   // the stop line meters entering vehicles while the sector is jammed; when a slow
   // vehicle on the ring waits on one held there, holding it only keeps the sector
   // jammed, so it goes on and is not stopped at the line again
-  std::vector<int> index_of(id_count, -1);
-  for (size_t i = 0; i < s.size(); ++i) index_of[static_cast<size_t>(ids[i])] = static_cast<int>(i);
   std::vector<size_t> out;
   for (size_t a = 0; a < s.size(); ++a) {
     if (s.phase[a] == Phase::EntryBranch || s.v[a] >= slow || s.conflict[a] == 0 ||
-        s.conflict_with[a] < 0 || static_cast<size_t>(s.conflict_with[a]) >= id_count)
+        s.conflict_with[a] < 0 || static_cast<size_t>(s.conflict_with[a]) >= index_of.size())
       continue;
     const int b = index_of[static_cast<size_t>(s.conflict_with[a])];
     if (b < 0) continue;
@@ -664,7 +661,7 @@ void Simulation::control(std::vector<Row>& rows) {
   std::vector<MotionObs> motion(n);
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
-  constexpr double kActualSkew = 0.5236;  // rad (30 deg), D34
+  constexpr double kActualSkew = deg2rad(30.0);  // D34
   for (size_t i = 0; i < n; ++i) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& cor = m.corridor(t.origin, t.destination);
@@ -809,6 +806,11 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.numerical_issues += d.numerical;
   }
   guard_contacts(newF, newDelta, {});
+  // vehicle id -> index, for the stages that follow a conflict to its vehicle
+  index_of_.assign(trips_.size(), -1);
+  for (size_t i = 0; i < n; ++i)
+    index_of_[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
+        static_cast<int>(i);
   const std::vector<size_t> released = release_deadlocks(newF, newDelta, sense_and_decide);
   if (!released.empty()) guard_contacts(newF, newDelta, released);  // a released creep is checked too
   lift_stop_lines();
@@ -861,18 +863,14 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     const int c = state_.conflict[a];
     return (c == kLeader || c == kCross || c == kContactConflict) && state_.conflict_with[a] >= 0;
   };
-  std::vector<int> index_of(trips_.size(), -1);
-  for (size_t i = 0; i < n; ++i)
-    index_of[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
-        static_cast<int>(i);
+  const std::vector<int>& index_of = index_of_;
   // try to let `a` move on without `b` in its obstacles: a creep whose path over
   // the horizon keeps clear of b's body
   auto try_release = [&](size_t a, size_t b) {
     Decision d = decide_for(a, b);
     // the NLFC's own F still feels b's potential at contact range: the creep
     // accelerates as far as the safety law for the other obstacles lets it
-    d.F = std::min(vp.F_max, d.F_bound);
-    d.F = std::min(d.F, (kCreep - state_.v[a]) / dt);
+    d.F = std::min({vp.F_max, d.F_bound, (kCreep - state_.v[a]) / dt});
     if (d.F <= 0.0) return false;
     const Body now_a{{state_.x[a], state_.y[a]}, state_.theta[a], vp.length, vp.width};
     const Body now_b{{state_.x[b], state_.y[b]}, state_.theta[b], vp.length, vp.width};
@@ -918,28 +916,29 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     return jj < 0 ? n : static_cast<size_t>(jj);
   };
   // cycles of holds: two vehicles holding each other, or a ring of any length (a
-  // standing queue closed round the island is one, D20)
-  const int kMaxCycle = static_cast<int>(n);
+  // standing queue closed round the island is one, D20). Each cycle is taken up
+  // from its first vehicle, following the holders as they are after the releases
+  // made so far in this step; a walk that joins a cycle not through i stops after
+  // n holders
   std::vector<size_t> cycle;
   for (size_t i = 0; i < n; ++i) {
     cycle.assign(1, i);
     size_t j = holder(i);
-    while (j != n && j != i && static_cast<int>(cycle.size()) < kMaxCycle) {
+    while (j != n && j != i && cycle.size() < n) {
       cycle.push_back(j);
       j = holder(j);
     }
     if (j != i || cycle.size() < 2) continue;
     if (*std::min_element(cycle.begin(), cycle.end()) != i) continue;  // each cycle once
     // leaving vehicles first, then rotating, then entering; lower id first among equals
-    std::vector<size_t> order = cycle;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    std::sort(cycle.begin(), cycle.end(), [&](size_t a, size_t b) {
       const int ra = release_rank(state_.phase[a]);
       const int rb = release_rank(state_.phase[b]);
       if (ra != rb) return ra > rb;
       return trips_[static_cast<size_t>(state_.trip[a])].id <
              trips_[static_cast<size_t>(state_.trip[b])].id;
     });
-    for (size_t a : order)
+    for (size_t a : cycle)
       if (try_release(a, holder(a))) break;
   }
   return released;
@@ -947,9 +946,7 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
 
 void Simulation::lift_stop_lines() {
   constexpr double kSlow = 1.0;  // m/s, as for D20
-  std::vector<int> ids(state_.size());
-  for (size_t i = 0; i < ids.size(); ++i) ids[i] = trips_[static_cast<size_t>(state_.trip[i])].id;
-  for (size_t b : stop_lines_to_lift(state_, ids, trips_.size(), kSlow)) {
+  for (size_t b : stop_lines_to_lift(state_, index_of_, kSlow)) {
     state_.line_lifted[b] = 1;
     ++audit_.stop_lines_lifted;
   }

@@ -149,9 +149,9 @@ struct Row {
 
 // D19: the vehicles held at the stop line (`line_held`, not yet `line_lifted`)
 // that a vehicle on the ring slower than `slow` waits on (its `conflict_with`).
-// `ids[i]` is the vehicle id of index i; ids are below `id_count`.
-std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> ids,
-                                       size_t id_count, double slow);
+// `index_of[id]` is the index in `s` of the vehicle with that id, or -1.
+std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
+                                       double slow);
 
 // Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
@@ -216,6 +216,7 @@ class Simulation {
   std::vector<std::uint64_t> overlapping_;  // sorted pair keys overlapping at the last audit
   bool stopped_ = false;
   std::vector<NeighborObs> scratch_neighbors_;
+  std::vector<int> index_of_;  // vehicle id -> index in state_ (-1: not on the network), per step
 };
 
 // deterministic uniform draws independent of the standard library's distributions
