@@ -413,6 +413,48 @@ TEST(SafetyLimit, LeaderAtTheEgosSpeedDoesNotBrakeHard) {
   EXPECT_GT(rc.F_s, -0.5);
 }
 
+// D35: a leader's safety distance can be set apart from D_s; a cross-point keeps D_s
+TEST(SafetyLimit, LeaderSafetyDistanceIsSetApartFromTheCrossPointOne) {
+  SafetyParams sp;
+  const VehicleParams vp;
+  const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 5.0);
+  const MotionObs leader = straight_obs(1, {4.2 + 10.0, 0.0}, 0.0, 0.0);  // D_o = 10 m
+  const SafetyResult paper =
+      safety_limit(ego, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
+  ASSERT_EQ(paper.kind, ConflictKind::Leader);
+  // 0 means D_s: stopping in the 3 m left before 7 m needs more than F_min
+  EXPECT_NEAR(paper.F_s, -25.0 / (2.0 * 3.0), 1e-9);
+  sp.D_s_leader = 3.0;
+  const SafetyResult closer =
+      safety_limit(ego, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
+  ASSERT_EQ(closer.kind, ConflictKind::Leader);
+  EXPECT_NEAR(closer.D_o, 10.0, 1e-9);
+  // (38) with D_s_leader; the braking curve (-25 / 14) needs less than F_min / 2
+  EXPECT_NEAR(closer.F_s, 20.0 * (10.0 - 3.0) - 9.0 * 5.0, 1e-9);
+  // a stopped leader is then reached at D_s_leader, not D_s
+  MotionObs e = ego;
+  VehicleState st{0.0, 0.0, 0.0, 5.0};
+  for (int k = 0; k < 600; ++k) {  // 60 s
+    const SafetyResult r =
+        safety_limit(e, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
+    const double F = std::clamp(std::min(r.F_s, vp.F_max), vp.F_min, vp.F_max);
+    st = step_exact(st, {F, 0.0}, vp.length, 0.1);
+    e = straight_obs(0, {st.x, st.y}, st.theta, st.v);
+  }
+  const double gap = 4.2 + 10.0 - (st.x + 4.2);
+  EXPECT_GE(gap, 3.0 - 0.05);
+  EXPECT_LE(gap, 3.5);
+  EXPECT_LT(st.v, 1e-6);
+  // the cross-point distance stays D_s: the crossing of Crossing-like paths brakes as before
+  const MotionObs cross_obs = straight_obs(2, {12.0, -20.0}, 0.5 * kPi, 5.0);
+  const SafetyResult rc_paper =
+      safety_limit(ego, std::vector<MotionObs>{cross_obs}, SafetyParams{}, vp, false, kOuter, true);
+  const SafetyResult rc =
+      safety_limit(ego, std::vector<MotionObs>{cross_obs}, sp, vp, false, kOuter, true);
+  EXPECT_EQ(rc.kind, rc_paper.kind);
+  EXPECT_NEAR(rc.F_s, rc_paper.F_s, 1e-12);
+}
+
 // ---- the yield rule at a crossing between a straight entering motion and a
 // circular rotating one: entering vehicle on branch 0 (axis at 0 deg) heading
 // inbound along y = 3, rotating vehicle on the circle of radius 70 at -20 deg.

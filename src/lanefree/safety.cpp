@@ -173,11 +173,15 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   const double d_th = D0 + D1 * ego.v;
   const double d_leader = std::max(d_th, sp.D_s + 2.0 * vp.length + 2.0);
   const double lateral_gate = vp.width + sp.w_th;
-  double best = 1e18;
+  // D35: a leader's safety distance, as an offset to D_s (0 with the paper's one)
+  const double leader_extra = sp.D_s_leader > 0.0 ? sp.D_s_leader - sp.D_s : 0.0;
+  double best = 1e18;         // the smallest D_o less (its safety distance - D_s)
   double target_speed = 0.0;  // speed of the conflict point along the ego's heading
   auto consider = [&](double dist, ConflictKind kind, int id, double speed) {
-    if (dist < best) {
-      best = dist;
+    const double margin = kind == ConflictKind::Leader ? dist - leader_extra : dist;
+    if (margin < best) {
+      best = margin;
+      res.D_o = dist;
       res.kind = kind;
       res.obstacle = id;
       target_speed = speed;
@@ -242,13 +246,12 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     }
   }
   if (res.kind == ConflictKind::None) return res;
-  res.D_o = best;
   // (37)-(38) with the sign of note 2: F_s = K1 (D_o - D_s) - K2 v, eigenvalues -4, -5
-  double fs = sp.K1 * (res.D_o - sp.D_s) - sp.K2 * ego.v;
+  const double gap = best - sp.D_s;
+  double fs = sp.K1 * gap - sp.K2 * ego.v;
   // the linear law cannot see the braking limit: never ask for less deceleration
   // than the constant one that brings the ego down to the conflict's own speed
-  // D_s short of it (decisions.md D15)
-  const double gap = res.D_o - sp.D_s;
+  // D_s (a leader's: D_s_leader) short of it (decisions.md D15)
   const double closing = ego.v * ego.v - target_speed * target_speed;
   const double f_stop = closing <= 0.0 ? 0.0 : gap > 0.05 ? -closing / (2.0 * gap) : vp.F_min;
   if (f_stop < 0.5 * vp.F_min) fs = std::min(fs, f_stop);

@@ -161,6 +161,7 @@ template <class P, class F>
 void safety_fields(P& p, F& f) {
   f("w_th", p.w_th);
   f("D_s", p.D_s);
+  f("D_s_leader", p.D_s_leader);
   f("K1", p.K1);
   f("K2", p.K2);
   f("D0_circular", p.D0_circular);
@@ -737,6 +738,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   const auto& sf = p.safety;
   c.positive("safety.w_th", sf.w_th);
   c.positive("safety.D_s", sf.D_s);
+  c.non_negative("safety.D_s_leader", sf.D_s_leader);
   c.positive("safety.K1", sf.K1);
   c.positive("safety.K2", sf.K2);
   c.positive("safety.D0_circular", sf.D0_circular);
