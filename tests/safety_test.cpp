@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -604,15 +605,25 @@ TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
 
 // ---------------------------------------------------------------- contact guard (D21)
 
-std::vector<int> contacts(const std::vector<VehicleState>& s, const std::vector<Control>& u, double clearance = 0.05) {
+// a grid over the reference points (it keeps pointers to x and y: they live here)
+struct GridOf {
   std::vector<double> x, y;
-  for (const VehicleState& v : s) {
-    x.push_back(v.x);
-    y.push_back(v.y);
+  SpatialGrid grid{200.0, 20.0};
+  explicit GridOf(const std::vector<VehicleState>& s) {
+    for (const VehicleState& v : s) {
+      x.push_back(v.x);
+      y.push_back(v.y);
+    }
+    grid.build(x, y);
   }
-  SpatialGrid grid(200.0, 20.0);
-  grid.build(x, y);
-  return predicted_contacts(s, u, grid, VehicleParams{}, 0.1, 5, clearance, {});
+  GridOf(const GridOf&) = delete;
+  GridOf& operator=(const GridOf&) = delete;
+};
+
+std::vector<int> contacts(const std::vector<VehicleState>& s, const std::vector<Control>& u,
+                          double clearance = 0.05) {
+  const GridOf g(s);
+  return predicted_contacts(s, u, g.grid, VehicleParams{}, 0.1, 5, clearance, {});
 }
 
 TEST(ContactGuard, HeadOnVehiclesAreBothFlagged) {
@@ -656,6 +667,101 @@ TEST(ContactGuard, ClearanceIsRespected) {
   const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 0.2}, {4.23, 0.0, 0.0, 0.0}};
   EXPECT_EQ(contacts(s, {{-4.0, 0.0}, {0.0, 0.0}}, 0.05)[0], 1);
   EXPECT_EQ(contacts(s, {{-4.0, 0.0}, {0.0, 0.0}}, 0.0)[0], -1);
+}
+
+// ---------------------------------------------------------------- braking-path guard (D36)
+
+struct BrakingGuard {
+  std::vector<int> hit;
+  std::vector<double> steer;
+};
+
+BrakingGuard braking_guard(const std::vector<VehicleState>& s, const std::vector<Control>& u,
+                           const std::vector<double>& wheels,
+                           const std::function<double(const Body&)>& depth = {},
+                           double slack = 0.0) {
+  const GridOf grid(s);
+  BrakingGuard g;
+  g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth,
+                                0.05, slack, &g.steer);
+  return g;
+}
+
+TEST(BrakingPathGuard, SeesTheWholeStoppingDistanceNotAHorizon) {
+  // 12 m/s behind a standing body: one step at F_max, then F_min to rest takes
+  // 1.2 + (12.06)^2 / 8 = 19.4 m. A 15 m gap is flagged, a 25 m gap is not
+  // (the 0.5 s roll-out of D21 sees neither)
+  const std::vector<Control> go{{0.6, 0.0}, {0.0, 0.0}};
+  const std::vector<double> straight{0.0, 0.0};
+  const BrakingGuard near =
+      braking_guard({{0.0, 0.0, 0.0, 12.0}, {4.2 + 15.0, 0.0, 0.0, 0.0}}, go, straight);
+  EXPECT_EQ(near.hit[0], 1);
+  EXPECT_EQ(near.hit[1], -1) << "a standing vehicle staying put is never flagged";
+  const BrakingGuard far =
+      braking_guard({{0.0, 0.0, 0.0, 12.0}, {4.2 + 25.0, 0.0, 0.0, 0.0}}, go, straight);
+  EXPECT_EQ(far.hit[0], -1);
+  EXPECT_EQ(contacts({{0.0, 0.0, 0.0, 12.0}, {4.2 + 15.0, 0.0, 0.0, 0.0}}, go)[0], -1);
+}
+
+TEST(BrakingPathGuard, AFollowerAtTheLeadersSpeedIsClear) {
+  // both brake alike, so a 3 m gap at a common 12 m/s stays open; a follower
+  // that is faster by 3 m/s is flagged
+  const std::vector<double> straight{0.0, 0.0};
+  const std::vector<Control> cruise{{0.0, 0.0}, {0.0, 0.0}};
+  const BrakingGuard same =
+      braking_guard({{0.0, 0.0, 0.0, 12.0}, {4.2 + 3.0, 0.0, 0.0, 12.0}}, cruise, straight);
+  EXPECT_EQ(same.hit[0], -1);
+  EXPECT_EQ(same.hit[1], -1);
+  const BrakingGuard faster =
+      braking_guard({{0.0, 0.0, 0.0, 15.0}, {4.2 + 3.0, 0.0, 0.0, 12.0}}, cruise, straight);
+  EXPECT_EQ(faster.hit[0], 1);
+}
+
+TEST(BrakingPathGuard, AStandingVehicleMayCreepUpToAnother) {
+  // 3 cm behind a standing body, at rest, starting: the clearance is 0 at rest and
+  // one step at F_max with the stop after it moves it 4.5 mm
+  const std::vector<double> straight{0.0, 0.0};
+  const BrakingGuard g = braking_guard({{0.0, 0.0, 0.0, 0.0}, {4.2 + 0.03, 0.0, 0.0, 0.0}},
+                                       {{0.6, 0.0}, {0.0, 0.0}}, straight);
+  EXPECT_EQ(g.hit[0], -1);
+  // at 2 m/s the full 5 cm is kept: flagged
+  const BrakingGuard moving = braking_guard({{0.0, 0.0, 0.0, 2.0}, {4.2 + 0.6, 0.0, 0.0, 0.0}},
+                                            {{0.0, 0.0}, {0.0, 0.0}}, straight);
+  EXPECT_EQ(moving.hit[0], 1);
+}
+
+TEST(BrakingPathGuard, AFlaggedVehicleBrakesWithTheFirstClearSteering) {
+  // side by side 2 m apart at 8 m/s; the lower one steers left into the other at
+  // full lock: flagged, and it brakes with its wheels straight, whose path is clear
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 8.0}, {0.5, 2.0, 0.0, 8.0}};
+  const BrakingGuard g = braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, {0.0, 0.0});
+  EXPECT_EQ(g.hit[0], 1);
+  EXPECT_EQ(g.hit[1], 0) << "the other's braking path meets the commit path coming at it";
+  EXPECT_DOUBLE_EQ(g.steer[0], 0.0);
+  // a road edge along y = -1.2 (the lower body's right side is at -0.85):
+  // straight is on the road. With the edge at y = -0.7 every path leaves it by
+  // 0.15 m or more at first: within 0.3 m of slack the clear straight path is
+  // taken; with none, the first path back on the road (full lock left, away
+  // from the edge, though it is not clear)
+  auto edge = [](double y_edge) {
+    return [y_edge](const Body& b) {
+      Vec2 c[4];
+      body_corners(b, c);
+      double d = 0.0;
+      for (const Vec2& p : c) d = std::max(d, y_edge - p.y);
+      return d;
+    };
+  };
+  const std::vector<double> wheels{deg2rad(10.0), 0.0};
+  EXPECT_DOUBLE_EQ(
+      braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-1.2)).steer[0], 0.0);
+  const BrakingGuard slack =
+      braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-0.7), 0.3);
+  EXPECT_EQ(slack.hit[0], 1);
+  EXPECT_DOUBLE_EQ(slack.steer[0], 0.0) << "clear, 0.15 m off the road: preferred to a contact";
+  const BrakingGuard strict =
+      braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-0.7), 0.0);
+  EXPECT_DOUBLE_EQ(strict.steer[0], deg2rad(50.0));
 }
 
 TEST(SafetyLimit, NoObstaclesNoLimit) {

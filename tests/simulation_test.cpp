@@ -318,9 +318,17 @@ TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {
   EXPECT_GT(a.max_speed, sc.params.speed.v_star) << "nudged above v*";
   EXPECT_LT(a.max_speed, sc.params.vehicle.v_max);
   EXPECT_EQ(a.numerical_issues, 0);
-  // the last-resort stages stay idle in light traffic (decisions.md D20, D21)
+  // the last-resort stages stay (nearly) idle in light traffic (decisions.md
+  // D20, D36): the braking-path guard sees a whole stopping distance ahead, so
+  // it may act now and then (here: an exiting vehicle turning towards an
+  // entering one that stops), the 0.5 s contact guard (D21) not at all
   EXPECT_EQ(a.deadlock_releases, 0);
-  EXPECT_EQ(a.contact_guard_brakes, 0);
+  EXPECT_LE(a.contact_guard_brakes, a.vehicle_steps / 1000) << a.vehicle_steps << " vehicle-steps";
+  ScenarioDef rollout = sc;
+  rollout.params.safety.braking_guard = false;
+  const Outcome r = run(rollout);
+  EXPECT_EQ(r.audit.collision_events, 0);
+  EXPECT_EQ(r.audit.contact_guard_brakes, 0);
 }
 
 }  // namespace

@@ -311,4 +311,126 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
   return hit;
 }
 
+std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
+                                       std::span<const Control> commands,
+                                       std::span<const double> wheels, const SpatialGrid& grid,
+                                       const VehicleParams& vp, double dt, double clearance,
+                                       std::span<const size_t> which,
+                                       const std::function<double(const Body&)>& offroad_depth,
+                                       double road_tolerance, double road_slack,
+                                       std::vector<double>* brake_steer) {
+  const size_t n = states.size();
+  std::vector<int> hit(n, -1);
+  if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
+  const double brake = vp.F_min;
+  // a path: bodies at steps 1.. until at rest (the last one stands for all later steps)
+  struct Path {
+    std::vector<Body> bodies;
+    bool ready = false;
+  };
+  std::vector<Path> braking(n), commit(n);
+  auto roll = [&](VehicleState s, double first_F, double delta_first, double delta_after,
+                  std::vector<Body>& out) {
+    out.clear();
+    s = step_exact(s, {first_F, delta_first}, vp.length, dt, nullptr);
+    out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+    while (s.v > 0.0) {
+      s = step_exact(s, {brake, delta_after}, vp.length, dt, nullptr);
+      out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+    }
+  };
+  auto braking_of = [&](size_t i) -> const std::vector<Body>& {
+    if (!braking[i].ready) {
+      roll(states[i], brake, wheels[i], wheels[i], braking[i].bodies);
+      braking[i].ready = true;
+    }
+    return braking[i].bodies;
+  };
+  auto commit_of = [&](size_t i) -> const std::vector<Body>& {
+    if (!commit[i].ready) {
+      roll(states[i], commands[i].F, commands[i].delta, commands[i].delta, commit[i].bodies);
+      commit[i].ready = true;
+    }
+    return commit[i].bodies;
+  };
+  auto at = [](const std::vector<Body>& p, size_t k) -> const Body& {
+    return p[std::min(k, p.size() - 1)];
+  };
+  // beyond this distance between reference points two bodies cannot meet with clearance
+  const double touch = no_collision_distance(vp.length, vp.width) + 2.0 * clearance;
+  // do two paths come within c of each other at the same step?
+  auto meet = [&](const std::vector<Body>& a, const std::vector<Body>& b, double c) {
+    const size_t len = std::max(a.size(), b.size());
+    for (size_t k = 0; k < len; ++k) {
+      const Body& ba = at(a, k);
+      const Body& bb = at(b, k);
+      if (norm(ba.p - bb.p) >= touch) continue;
+      if (bodies_overlap(grown_body(ba, c), grown_body(bb, c))) return true;
+    }
+    return false;
+  };
+  auto stop_reach = [&](size_t i) {
+    const double v = std::max(states[i].v, 0.0) + std::max(0.0, commands[i].F) * dt;
+    return v * dt + v * v / (2.0 * std::abs(brake));
+  };
+  double reach_max = 0.0;
+  for (size_t i = 0; i < n; ++i) reach_max = std::max(reach_max, stop_reach(i));
+  std::vector<int> near;
+  // the first neighbour (from `near`) whose braking or commit path the path
+  // `mine` of i meets, or -1. The clearance grows with the pair's speed, from
+  // none at rest (a standing vehicle may creep up to another) to `clearance`
+  // at 2 m/s
+  auto blocked = [&](size_t i, const std::vector<Body>& mine) {
+    const Body now_i{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width};
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j == i) continue;
+      const Body now_j{{states[j].x, states[j].y}, states[j].theta, vp.length, vp.width};
+      if (bodies_overlap(now_i, now_j)) continue;
+      if (norm(now_i.p - now_j.p) >= touch + stop_reach(i) + stop_reach(j)) continue;
+      const double c = clearance * std::min(1.0, 0.5 * std::max(states[i].v, states[j].v));
+      if (meet(mine, braking_of(j), c) || meet(mine, commit_of(j), c)) return jj;
+    }
+    return -1;
+  };
+  auto check = [&](size_t i) {
+    if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
+    grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, near);
+    hit[i] = blocked(i, commit_of(i));
+    if (hit[i] < 0 || brake_steer == nullptr) return;
+    // flagged: the steering to brake with. Tried in turn: the command's, the
+    // wheels' (the braking path), straight, full lock either way; the first
+    // whose braking path is clear and keeps the body on the road; else the first
+    // clear one that leaves it by at most `road_slack`; else the first on the
+    // road; else the wheels'
+    const double dmax = deg2rad(vp.delta_max_deg);
+    const double tries[5] = {commands[i].delta, wheels[i], 0.0, -dmax, dmax};
+    std::vector<Body> alt;
+    int slack_first = -1;
+    int on_road_first = -1;
+    for (int t = 0; t < 5; ++t) {
+      roll(states[i], brake, tries[t], tries[t], alt);
+      double depth = 0.0;
+      if (offroad_depth)
+        for (const Body& b : alt) depth = std::max(depth, offroad_depth(b));
+      const bool clear = blocked(i, alt) < 0;
+      if (clear && depth <= road_tolerance) {
+        (*brake_steer)[i] = tries[t];
+        return;
+      }
+      if (clear && depth <= road_slack && slack_first < 0) slack_first = t;
+      if (depth <= road_tolerance && on_road_first < 0) on_road_first = t;
+    }
+    (*brake_steer)[i] = slack_first >= 0     ? tries[slack_first]
+                        : on_road_first >= 0 ? tries[on_road_first]
+                                             : wheels[i];
+  };
+  if (which.empty()) {
+    for (size_t i = 0; i < n; ++i) check(i);
+  } else {
+    for (size_t i : which) check(i);
+  }
+  return hit;
+}
+
 }  // namespace lanefree

@@ -2,6 +2,7 @@
 // the acceleration that keeps a safety distance to the nearest conflict point.
 #pragma once
 
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -68,5 +69,30 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
 std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::span<const Control> commands,
                                     const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
                                     double clearance, std::span<const size_t> which);
+
+// Braking-path guard (decisions.md D36), the stop-in-time form of the contact
+// guard. A vehicle's braking path is the one it follows braking at F_min with
+// its wheels held where they are (`wheels`, last step's steering) until it
+// stands; its commit path applies its command for one step, then brakes so with
+// the command's steering. For each vehicle in `which` (all when empty) that moves
+// or is about to, the index of a vehicle whose braking path or commit path its
+// commit path would come within a clearance of at the same step (bodies at rest
+// stay where they stopped), else -1. A vehicle flagged keeps to a braking path:
+// if every vehicle does, no two paths that were clear of each other at one step
+// meet at a later one. Pairs already in contact are skipped. The clearance
+// grows with the pair's speed, from 0 at rest to `clearance` at 2 m/s.
+// With `brake_steer`, the steering each flagged vehicle should brake with: the
+// command's, its wheels', straight or full lock, the first whose braking path is
+// clear and goes no deeper off the road (`offroad_depth`) than `road_tolerance`;
+// else the first clear one within `road_slack`; else the first on the road;
+// else the wheels'.
+std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
+                                       std::span<const Control> commands,
+                                       std::span<const double> wheels, const SpatialGrid& grid,
+                                       const VehicleParams& vp, double dt, double clearance,
+                                       std::span<const size_t> which,
+                                       const std::function<double(const Body&)>& offroad_depth = {},
+                                       double road_tolerance = 0.0, double road_slack = 0.0,
+                                       std::vector<double>* brake_steer = nullptr);
 
 }  // namespace lanefree

@@ -170,6 +170,8 @@ void safety_fields(P& p, F& f) {
   f("D1_straight", p.D1_straight);
   f("circular_threshold_deg", p.circular_threshold_deg);
   f("guard_horizon", p.guard_horizon);
+  f("braking_guard", p.braking_guard);
+  f("guard_road_slack", p.guard_road_slack);
 }
 
 template <class P, class F>
@@ -747,6 +749,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("safety.D1_straight", sf.D1_straight);
   c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
   c.non_negative("safety.guard_horizon", sf.guard_horizon);
+  c.non_negative("safety.guard_road_slack", sf.guard_road_slack);
 
   c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
   c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);

@@ -952,7 +952,7 @@ void Simulation::lift_stop_lines() {
   }
 }
 
-void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
+void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& newDelta,
                                 const std::vector<size_t>& only) {
   // last line of defence (decisions.md D21): a vehicle whose commands would bring
   // its body within 5 cm of another's over the horizon brakes at F_min this step
@@ -960,7 +960,8 @@ void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<dou
   const VehicleParams& vp = m.params().vehicle;
   const double dt = m.params().simulation.dt;
   const double horizon = m.params().safety.guard_horizon;
-  if (horizon <= 0.0) return;
+  const bool braking = m.params().safety.braking_guard;
+  if (horizon <= 0.0 && !braking) return;
   const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
   constexpr double kClear = 0.05;  // m
   const size_t n = state_.size();
@@ -970,14 +971,29 @@ void Simulation::guard_contacts(std::vector<double>& newF, const std::vector<dou
     states[i] = {state_.x[i], state_.y[i], state_.theta[i], state_.v[i]};
     commands[i] = {newF[i], newDelta[i]};
   }
-  const std::vector<int> hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
-  for (size_t i = 0; i < n; ++i)
-    if (hit[i] >= 0 && newF[i] > vp.F_min) {
+  std::vector<int> hit;
+  std::vector<double> brake_steer;
+  if (braking) {
+    // on the road as the audit counts it; a contact is worse than a small excursion
+    const double tol = m.params().simulation.offroad_tolerance;
+    const auto depth = [&](const Body& b) { return m.geometry.body_offroad_depth(b); };
+    hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
+                                tol, m.params().safety.guard_road_slack, &brake_steer);
+  } else {
+    hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (hit[i] < 0) continue;
+    // D36: a vehicle flagged brakes on a clear braking path where it has one
+    const bool steer = braking && state_.v[i] > 0.0 && newDelta[i] != brake_steer[i];
+    if (newF[i] > vp.F_min || steer) {
       newF[i] = vp.F_min;
+      if (steer) newDelta[i] = brake_steer[i];
       state_.conflict[i] = kContactConflict;
       state_.conflict_with[i] = trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(hit[i])])].id;
       ++audit_.contact_guard_brakes;
     }
+  }
 }
 
 void Simulation::integrate() {

@@ -193,7 +193,7 @@ class Simulation {
                                         Decide&& decide_for);
   // predicted contacts within safety.guard_horizon brake at F_min (D21)
   // (`only` empty: every vehicle, else just those)
-  void guard_contacts(std::vector<double>& newF, const std::vector<double>& newDelta,
+  void guard_contacts(std::vector<double>& newF, std::vector<double>& newDelta,
                       const std::vector<size_t>& only);
   // an entering vehicle held at the stop line that a slow ring vehicle waits on
   // is let go from the next step on (D19)
