@@ -184,8 +184,8 @@ struct SafetyParams {
   // bring two bodies into contact, else F_min (0: off; decisions.md D21)
   double guard_horizon = 0.5;
   // the guard keeps every vehicle's braking path clear instead (D36): a vehicle
-  // whose commit path meets another's braking or commit path brakes at F_min
-  // with its wheels held
+  // whose commit path meets another's braking or commit path brakes at F_min,
+  // steering so that its own braking path stays clear where it can
   bool braking_guard = true;
   double guard_road_slack = 0.05;  // m, how far off the road a clear braking path may go (D36)
 };

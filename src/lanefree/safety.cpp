@@ -323,12 +323,9 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
   const double brake = vp.F_min;
-  // a path: bodies at steps 1.. until at rest (the last one stands for all later steps)
-  struct Path {
-    std::vector<Body> bodies;
-    bool ready = false;
-  };
-  std::vector<Path> braking(n), commit(n);
+  // paths: bodies at steps 1.. until at rest (the last one stands for all later
+  // steps), rolled when first needed (a rolled path is never empty)
+  std::vector<std::vector<Body>> braking(n), commit(n);
   auto roll = [&](VehicleState s, double first_F, double delta_first, double delta_after,
                   std::vector<Body>& out) {
     out.clear();
@@ -340,18 +337,13 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     }
   };
   auto braking_of = [&](size_t i) -> const std::vector<Body>& {
-    if (!braking[i].ready) {
-      roll(states[i], brake, wheels[i], wheels[i], braking[i].bodies);
-      braking[i].ready = true;
-    }
-    return braking[i].bodies;
+    if (braking[i].empty()) roll(states[i], brake, wheels[i], wheels[i], braking[i]);
+    return braking[i];
   };
   auto commit_of = [&](size_t i) -> const std::vector<Body>& {
-    if (!commit[i].ready) {
-      roll(states[i], commands[i].F, commands[i].delta, commands[i].delta, commit[i].bodies);
-      commit[i].ready = true;
-    }
-    return commit[i].bodies;
+    if (commit[i].empty())
+      roll(states[i], commands[i].F, commands[i].delta, commands[i].delta, commit[i]);
+    return commit[i];
   };
   auto at = [](const std::vector<Body>& p, size_t k) -> const Body& {
     return p[std::min(k, p.size() - 1)];
@@ -375,27 +367,34 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   double reach_max = 0.0;
   for (size_t i = 0; i < n; ++i) reach_max = std::max(reach_max, stop_reach(i));
+  auto body_now = [&](size_t i) {
+    return Body{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width};
+  };
   std::vector<int> near;
-  // the first neighbour (from `near`) whose braking or commit path the path
-  // `mine` of i meets, or -1. The clearance grows with the pair's speed, from
-  // none at rest (a standing vehicle may creep up to another) to `clearance`
-  // at 2 m/s
+  std::vector<size_t> others;  // i's neighbours that its paths could meet, in index order
+  // the first of `others` whose braking or commit path the path `mine` of i
+  // meets, or -1. The clearance grows with the pair's speed, from none at rest
+  // (a standing vehicle may creep up to another) to `clearance` at 2 m/s
   auto blocked = [&](size_t i, const std::vector<Body>& mine) {
-    const Body now_i{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width};
-    for (int jj : near) {
-      const size_t j = static_cast<size_t>(jj);
-      if (j == i) continue;
-      const Body now_j{{states[j].x, states[j].y}, states[j].theta, vp.length, vp.width};
-      if (bodies_overlap(now_i, now_j)) continue;
-      if (norm(now_i.p - now_j.p) >= touch + stop_reach(i) + stop_reach(j)) continue;
+    for (size_t j : others) {
       const double c = clearance * std::min(1.0, 0.5 * std::max(states[i].v, states[j].v));
-      if (meet(mine, braking_of(j), c) || meet(mine, commit_of(j), c)) return jj;
+      if (meet(mine, braking_of(j), c) || meet(mine, commit_of(j), c)) return static_cast<int>(j);
     }
     return -1;
   };
   auto check = [&](size_t i) {
     if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
     grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, near);
+    const Body now_i = body_now(i);
+    others.clear();
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j == i) continue;
+      const Body now_j = body_now(j);
+      if (bodies_overlap(now_i, now_j)) continue;  // in contact already: the audit has it
+      if (norm(now_i.p - now_j.p) >= touch + stop_reach(i) + stop_reach(j)) continue;
+      others.push_back(j);
+    }
     hit[i] = blocked(i, commit_of(i));
     if (hit[i] < 0 || brake_steer == nullptr) return;
     // flagged: the steering to brake with. Tried in turn: the command's, the

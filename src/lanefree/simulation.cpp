@@ -954,15 +954,15 @@ void Simulation::lift_stop_lines() {
 
 void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& newDelta,
                                 const std::vector<size_t>& only) {
-  // last line of defence (decisions.md D21): a vehicle whose commands would bring
-  // its body within 5 cm of another's over the horizon brakes at F_min this step
+  // last line of defence: a vehicle that would leave itself no clear braking
+  // path (D36), or whose commands would bring its body within 5 cm of another's
+  // over the horizon (D21, with the braking guard off), brakes at F_min this step
   const Model& m = *model_;
   const VehicleParams& vp = m.params().vehicle;
   const double dt = m.params().simulation.dt;
   const double horizon = m.params().safety.guard_horizon;
   const bool braking = m.params().safety.braking_guard;
   if (horizon <= 0.0 && !braking) return;
-  const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
   constexpr double kClear = 0.05;  // m
   const size_t n = state_.size();
   std::vector<VehicleState> states(n);
@@ -980,6 +980,7 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
                                 tol, m.params().safety.guard_road_slack, &brake_steer);
   } else {
+    const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
     hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
   }
   for (size_t i = 0; i < n; ++i) {

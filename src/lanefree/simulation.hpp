@@ -191,8 +191,10 @@ class Simulation {
   template <class Decide>
   std::vector<size_t> release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
                                         Decide&& decide_for);
-  // predicted contacts within safety.guard_horizon brake at F_min (D21)
-  // (`only` empty: every vehicle, else just those)
+  // the last stage of control: a vehicle whose commit path meets another's
+  // braking or commit path brakes at F_min (D36), or, with
+  // safety.braking_guard off, one whose commands bring it into contact within
+  // safety.guard_horizon (D21) (`only` empty: every vehicle, else just those)
   void guard_contacts(std::vector<double>& newF, std::vector<double>& newDelta,
                       const std::vector<size_t>& only);
   // an entering vehicle held at the stop line that a slow ring vehicle waits on
