@@ -98,6 +98,29 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
 // ---------------------------------------------------------------------------
 // contains()
 
+// D33: the exit arc of a narrow exit ends at the centre of the exit half on the
+// outer circle, along the axis; it starts rho back along the axis and rho upstream
+TEST(ExitArcGeometry, MouthPointAndArcStart) {
+  const Roundabout& g = etoile();
+  const CorridorParams cp = etoile_scenario().params.corridor;
+  for (int k = 0; k < g.branch_count(); ++k) {
+    const Branch& b = g.branch(k);
+    EXPECT_EQ(has_exit_arc(g, k, cp), b.exit_width < cp.exit_arc_width);
+    const Vec2 m = exit_mouth_point(g, k);
+    EXPECT_NEAR(norm(m), g.outer_radius(), 1e-9);
+    EXPECT_NEAR(b.lateral(m), -0.5 * b.exit_width, 1e-9);
+    const Vec2 s = exit_arc_start(g, k, 8.0);
+    EXPECT_NEAR(b.lateral(s), -0.5 * b.exit_width - 8.0, 1e-9);
+    EXPECT_NEAR(b.along(m) - b.along(s), 8.0, 1e-9);
+  }
+  // the Etoile's two 4.4 m exits (Mac-Mahon 4, Iena 10) are the narrow ones
+  int narrow = 0;
+  for (int k = 0; k < g.branch_count(); ++k) narrow += has_exit_arc(g, k, cp) ? 1 : 0;
+  EXPECT_EQ(narrow, 2);
+  EXPECT_TRUE(has_exit_arc(g, 4, cp));
+  EXPECT_TRUE(has_exit_arc(g, 10, cp));
+}
+
 TEST(CorridorContains, VisibleChord) {
   const Roundabout& g = etoile();
   const Corridor c = corridor(0, 3);  // chord (84, 0) - (0, 84), 59.397 m from the centre

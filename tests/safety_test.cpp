@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/collision.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
@@ -454,6 +455,17 @@ TEST(SafetyLimit, LeaderSafetyDistanceIsSetApartFromTheCrossPointOne) {
       safety_limit(ego, std::vector<MotionObs>{cross_obs}, sp, vp, false, kOuter, true);
   EXPECT_EQ(rc.kind, rc_paper.kind);
   EXPECT_NEAR(rc.F_s, rc_paper.F_s, 1e-12);
+  // an oncoming body in the path keeps D_s: it is no leader to follow closely
+  // (an exiting vehicle across the median and an entering one, D35)
+  const MotionObs oncoming = straight_obs(3, {4.2 + 10.0 + 4.2, 0.0}, kPi, 0.0);
+  const SafetyResult ro_paper =
+      safety_limit(ego, std::vector<MotionObs>{oncoming}, SafetyParams{}, vp, false, kOuter, true);
+  const SafetyResult ro =
+      safety_limit(ego, std::vector<MotionObs>{oncoming}, sp, vp, false, kOuter, true);
+  ASSERT_EQ(ro.kind, ConflictKind::Leader);
+  EXPECT_NEAR(ro.D_o, 10.0, 1e-9);
+  EXPECT_NEAR(ro.F_s, ro_paper.F_s, 1e-12);
+  EXPECT_NEAR(ro.F_s, -25.0 / (2.0 * 3.0), 1e-9);
 }
 
 // ---- the yield rule at a crossing between a straight entering motion and a
@@ -730,6 +742,20 @@ TEST(BrakingPathGuard, AStandingVehicleMayCreepUpToAnother) {
   EXPECT_EQ(moving.hit[0], 1);
 }
 
+// the two bodies braking at F_min with the steerings chosen never touch
+bool braking_paths_clear(std::vector<VehicleState> s, const std::vector<double>& steer,
+                         int steps = 60) {
+  const VehicleParams vp;
+  for (int k = 0; k < steps; ++k) {
+    for (size_t i = 0; i < s.size(); ++i)
+      s[i] = step_exact(s[i], {vp.F_min, steer[i]}, vp.length, 0.1);
+    if (bodies_overlap({{s[0].x, s[0].y}, s[0].theta, vp.length, vp.width},
+                       {{s[1].x, s[1].y}, s[1].theta, vp.length, vp.width}))
+      return false;
+  }
+  return true;
+}
+
 TEST(BrakingPathGuard, AFlaggedVehicleBrakesWithTheFirstClearSteering) {
   // side by side 2 m apart at 8 m/s; the lower one steers left into the other at
   // full lock: flagged, and it brakes with its wheels straight, whose path is clear
@@ -738,11 +764,9 @@ TEST(BrakingPathGuard, AFlaggedVehicleBrakesWithTheFirstClearSteering) {
   EXPECT_EQ(g.hit[0], 1);
   EXPECT_EQ(g.hit[1], 0) << "the other's braking path meets the commit path coming at it";
   EXPECT_DOUBLE_EQ(g.steer[0], 0.0);
+  EXPECT_TRUE(braking_paths_clear(s, g.steer));
   // a road edge along y = -1.2 (the lower body's right side is at -0.85):
-  // straight is on the road. With the edge at y = -0.7 every path leaves it by
-  // 0.15 m or more at first: within 0.3 m of slack the clear straight path is
-  // taken; with none, the first path back on the road (full lock left, away
-  // from the edge, though it is not clear)
+  // straight is on the road
   auto edge = [](double y_edge) {
     return [y_edge](const Body& b) {
       Vec2 c[4];
@@ -753,15 +777,79 @@ TEST(BrakingPathGuard, AFlaggedVehicleBrakesWithTheFirstClearSteering) {
     };
   };
   const std::vector<double> wheels{deg2rad(10.0), 0.0};
-  EXPECT_DOUBLE_EQ(
-      braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-1.2)).steer[0], 0.0);
+  const BrakingGuard on_road =
+      braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-1.2));
+  EXPECT_DOUBLE_EQ(on_road.steer[0], 0.0);
+  EXPECT_TRUE(braking_paths_clear(s, on_road.steer));
+  // with the edge at y = -0.7 every path of the lower one leaves the road by
+  // 0.15 m at first: it has no clear path on the road, so it waits for the
+  // upper one (flagged too: the lower one's braking path turns into it), which
+  // turns away at full lock left, its first clear path on the road. Against that
+  // the lower one's wheels (10 deg left) are clear: taken within 0.3 m of slack,
+  // and with none as well, as the clear path is the one that meets nobody
   const BrakingGuard slack =
       braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-0.7), 0.3);
   EXPECT_EQ(slack.hit[0], 1);
-  EXPECT_DOUBLE_EQ(slack.steer[0], 0.0) << "clear, 0.15 m off the road: preferred to a contact";
+  EXPECT_EQ(slack.hit[1], 0);
+  EXPECT_DOUBLE_EQ(slack.steer[1], deg2rad(50.0));
+  EXPECT_DOUBLE_EQ(slack.steer[0], deg2rad(10.0))
+      << "clear, 0.15 m off the road: preferred to a contact";
+  EXPECT_TRUE(braking_paths_clear(s, slack.steer));
   const BrakingGuard strict =
       braking_guard(s, {{0.0, deg2rad(50.0)}, {0.0, 0.0}}, wheels, edge(-0.7), 0.0);
-  EXPECT_DOUBLE_EQ(strict.steer[0], deg2rad(50.0));
+  EXPECT_DOUBLE_EQ(strict.steer[0], deg2rad(10.0));
+  EXPECT_TRUE(braking_paths_clear(s, strict.steer));
+}
+
+// two flagged vehicles choose their steerings against each other's choice (D36),
+// as two vehicles released side by side at a branch end (dense seed 10): 1.2 m
+// apart at 11 m/s, the right (lower) one 0.45 m from the road edge and heading
+// 2 deg towards it, the left one steering 4 deg right into it. Against the left
+// one's wheels the right one has no clear path on the road; its only path on
+// the road is full lock left, into the other. Once the left one has chosen
+// (its command, clear of the right one's wheels), the right one brakes straight,
+// the path that meets the other's latest among those within 0.3 m of the road:
+// no swerve into the other (the first steps are clear; the next step plans again)
+TEST(BrakingPathGuard, TwoFlaggedVehiclesChooseAgainstEachOther) {
+  const VehicleParams vp;
+  const double gap = 1.2 + vp.width;
+  const std::vector<VehicleState> s{{0.0, 0.0, deg2rad(-2.0), 11.0}, {0.0, gap, 0.0, 11.0}};
+  const auto depth = [&](const Body& b) {  // road edge along y = -w/2 - 0.45
+    Vec2 c[4];
+    body_corners(b, c);
+    double d = 0.0;
+    for (const Vec2& p : c) d = std::max(d, -0.5 * vp.width - 0.45 - p.y);
+    return d;
+  };
+  const std::vector<Control> u{{vp.F_min, deg2rad(-1.0)}, {vp.F_min, deg2rad(-4.0)}};
+  const BrakingGuard g = braking_guard(s, u, {deg2rad(-2.0), deg2rad(-4.0)}, depth, 0.05);
+  ASSERT_EQ(g.hit[0], 1);
+  ASSERT_EQ(g.hit[1], 0);
+  EXPECT_DOUBLE_EQ(g.steer[1], deg2rad(-4.0));
+  EXPECT_DOUBLE_EQ(g.steer[0], 0.0) << "no swerve at full lock";
+  EXPECT_TRUE(braking_paths_clear(s, g.steer, 10));
+}
+
+// D20: a creep must not touch a third vehicle (the guard would stop it at every
+// step): a standing vehicle with another 0.6 mm to its right, beside its front
+TEST(Creep, TouchesAThirdVehicleOnlyWhenItsFirstStepsMeetIt) {
+  const VehicleParams vp;
+  const VehicleState s{0.0, 0.0, 0.0, 0.0};
+  const std::vector<Body> beside{{{1.0, -(vp.width + 0.0006)}, 0.0, vp.length, vp.width}};
+  const double dmax = deg2rad(vp.delta_max_deg);
+  // turning right at full lock, the body swings into the other; left and straight do not
+  EXPECT_TRUE(creep_touches(s, {vp.F_max, -dmax}, vp, 0.1, beside));
+  EXPECT_FALSE(creep_touches(s, {vp.F_max, 0.0}, vp, 0.1, beside));
+  EXPECT_FALSE(creep_touches(s, {vp.F_max, dmax}, vp, 0.1, beside));
+  // a body it already touches is no reason to stay (the audit has that contact)
+  const std::vector<Body> touching{{{1.0, -(vp.width - 0.01)}, 0.0, vp.length, vp.width}};
+  EXPECT_FALSE(creep_touches(s, {vp.F_max, -dmax}, vp, 0.1, touching));
+  // at 0.9 m/s it brakes to rest over a few steps: a body 0.15 m ahead is reached
+  const std::vector<Body> ahead{{{vp.length + 0.15, 0.0}, 0.0, vp.length, vp.width}};
+  EXPECT_TRUE(creep_touches({0.0, 0.0, 0.0, 0.9}, {0.0, 0.0}, vp, 0.1, ahead));
+  EXPECT_FALSE(
+      creep_touches({0.0, 0.0, 0.0, 0.9}, {0.0, 0.0}, vp, 0.1,
+                    std::vector<Body>{{{vp.length + 0.3, 0.0}, 0.0, vp.length, vp.width}}));
 }
 
 TEST(SafetyLimit, NoObstaclesNoLimit) {

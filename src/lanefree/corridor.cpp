@@ -126,6 +126,22 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   return c;
 }
 
+Vec2 exit_mouth_point(const Roundabout& g, int branch) {
+  const Branch& b = g.branch(branch);
+  const double lat = -0.5 * b.exit_width;
+  const double R = g.outer_radius();
+  return std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
+}
+
+Vec2 exit_arc_start(const Roundabout& g, int branch, double rho) {
+  const Branch& b = g.branch(branch);
+  return exit_mouth_point(g, branch) - rho * b.a - rho * b.n;
+}
+
+bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp) {
+  return g.branch(branch).exit_width < cp.exit_arc_width;
+}
+
 bool Corridor::contains(const Roundabout& g, Vec2 p, double progress) const {
   const double R = g.outer_radius();
   const double r = norm(p);

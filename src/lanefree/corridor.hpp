@@ -95,6 +95,13 @@ struct Corridor {
 
 Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp);
 
+// D33: the centre of a branch's exit half on the outer circle (the mouth point m)
+// and the start of the quarter circle of radius rho that ends at m along the axis
+Vec2 exit_mouth_point(const Roundabout& g, int branch);
+Vec2 exit_arc_start(const Roundabout& g, int branch, double rho);
+// does the exit of `branch` take an exit arc (narrower than cp.exit_arc_width)?
+bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
+
 // Build the constraints the boundary controllers apply to the body's front
 // point (offset so that the whole body stays inside), for a vehicle in `zone`
 // whose front point has unwrapped progress `front_progress` (rad from the origin axis).

@@ -170,8 +170,9 @@ struct ReleaseParams {
 struct SafetyParams {
   double w_th = 2.0;
   double D_s = 7.0;
-  // m, the safety distance kept to a leader (a body in the path corridor); D_s
-  // stays the one to a cross-point. 0: D_s, as in the paper (decisions.md D35)
+  // m, the safety distance kept to a leader (a body in the path corridor heading
+  // the ego's way); D_s stays the one to a cross-point and to an oncoming body.
+  // 0: D_s, as in the paper (decisions.md D35)
   double D_s_leader = 0.0;
   double K1 = 20.0;
   double K2 = 9.0;

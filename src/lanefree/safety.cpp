@@ -177,8 +177,9 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   const double leader_extra = sp.D_s_leader > 0.0 ? sp.D_s_leader - sp.D_s : 0.0;
   double best = 1e18;         // the smallest D_o less (its safety distance - D_s)
   double target_speed = 0.0;  // speed of the conflict point along the ego's heading
-  auto consider = [&](double dist, ConflictKind kind, int id, double speed) {
-    const double margin = kind == ConflictKind::Leader ? dist - leader_extra : dist;
+  // an oncoming body keeps the full D_s: the shorter gap is for following (D35)
+  auto consider = [&](double dist, ConflictKind kind, int id, double speed, bool following) {
+    const double margin = following ? dist - leader_extra : dist;
     if (margin < best) {
       best = margin;
       res.D_o = dist;
@@ -225,7 +226,8 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     for (int k = 0; k < nc; ++k) {
       const double d_ego = norm(cand[k] - ego.front);
       const double d_obs = norm(cand[k] - ob.front);
-      if (yields(ego, ob, d_ego, d_obs, rotating_priority)) consider(d_ego, ConflictKind::CrossPoint, ob.id, 0.0);
+      if (yields(ego, ob, d_ego, d_obs, rotating_priority))
+        consider(d_ego, ConflictKind::CrossPoint, ob.id, 0.0, false);
     }
     // (iii) the closest vehicle in a narrow corridor around the ego's own path
     // (Appendix D.C), decided on the obstacle's body: the part of the body inside
@@ -242,7 +244,7 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     const double d_band = path_band_distance(ego, corners, half_band, d_leader);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
-      consider(d_band, ConflictKind::Leader, ob.id, v_along);
+      consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);
     }
   }
   if (res.kind == ConflictKind::None) return res;
@@ -311,6 +313,21 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
   return hit;
 }
 
+bool creep_touches(const VehicleState& s0, Control first, const VehicleParams& vp, double dt,
+                   std::span<const Body> others) {
+  const Body now{{s0.x, s0.y}, s0.theta, vp.length, vp.width};
+  VehicleState s = step_exact(s0, first, vp.length, dt, nullptr);
+  // a slow vehicle (under 1 m/s) stands within a few steps; the bound is a guard
+  for (int k = 0; k < 100; ++k) {
+    const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
+    for (const Body& o : others)
+      if (!bodies_overlap(now, o) && bodies_overlap(body, o)) return true;
+    if (s.v <= 0.0) break;
+    s = step_exact(s, {vp.F_min, first.delta}, vp.length, dt, nullptr);
+  }
+  return false;
+}
+
 std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const Control> commands,
                                        std::span<const double> wheels, const SpatialGrid& grid,
@@ -350,16 +367,17 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   // beyond this distance between reference points two bodies cannot meet with clearance
   const double touch = no_collision_distance(vp.length, vp.width) + 2.0 * clearance;
-  // do two paths come within c of each other at the same step?
-  auto meet = [&](const std::vector<Body>& a, const std::vector<Body>& b, double c) {
+  // the first step at which two paths come within c of each other, or npos
+  constexpr size_t npos = static_cast<size_t>(-1);
+  auto first_meet = [&](const std::vector<Body>& a, const std::vector<Body>& b, double c) {
     const size_t len = std::max(a.size(), b.size());
     for (size_t k = 0; k < len; ++k) {
       const Body& ba = at(a, k);
       const Body& bb = at(b, k);
       if (norm(ba.p - bb.p) >= touch) continue;
-      if (bodies_overlap(grown_body(ba, c), grown_body(bb, c))) return true;
+      if (bodies_overlap(grown_body(ba, c), grown_body(bb, c))) return k;
     }
-    return false;
+    return npos;
   };
   auto stop_reach = [&](size_t i) {
     const double v = std::max(states[i].v, 0.0) + std::max(0.0, commands[i].F) * dt;
@@ -372,18 +390,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   std::vector<int> near;
   std::vector<size_t> others;  // i's neighbours that its paths could meet, in index order
-  // the first of `others` whose braking or commit path the path `mine` of i
-  // meets, or -1. The clearance grows with the pair's speed, from none at rest
-  // (a standing vehicle may creep up to another) to `clearance` at 2 m/s
-  auto blocked = [&](size_t i, const std::vector<Body>& mine) {
-    for (size_t j : others) {
-      const double c = clearance * std::min(1.0, 0.5 * std::max(states[i].v, states[j].v));
-      if (meet(mine, braking_of(j), c) || meet(mine, commit_of(j), c)) return static_cast<int>(j);
-    }
-    return -1;
-  };
-  auto check = [&](size_t i) {
-    if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
+  auto gather = [&](size_t i) {
     grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, near);
     const Body now_i = body_now(i);
     others.clear();
@@ -395,39 +402,104 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       if (norm(now_i.p - now_j.p) >= touch + stop_reach(i) + stop_reach(j)) continue;
       others.push_back(j);
     }
-    hit[i] = blocked(i, commit_of(i));
-    if (hit[i] < 0 || brake_steer == nullptr) return;
-    // flagged: the steering to brake with. Tried in turn: the command's, the
-    // wheels' (the braking path), straight, full lock either way; the first
-    // whose braking path is clear and keeps the body on the road; else the first
-    // clear one that leaves it by at most `road_slack`; else the first on the
-    // road; else the wheels'
+  };
+  // the clearance grows with the pair's speed, from none at rest (a standing
+  // vehicle may creep up to another) to `clearance` at 2 m/s
+  auto clear_of = [&](size_t i, size_t j) {
+    return clearance * std::min(1.0, 0.5 * std::max(states[i].v, states[j].v));
+  };
+  // pass 1, the flags: the first of `others` whose braking or commit path i's
+  // commit path meets
+  auto moving = [&](size_t i) { return !(states[i].v <= 0.0 && commands[i].F <= 0.0); };
+  auto flag = [&](size_t i) {
+    if (!moving(i)) return;  // standing and staying put
+    gather(i);
+    for (size_t j : others) {
+      const double c = clear_of(i, j);
+      if (first_meet(commit_of(i), braking_of(j), c) != npos ||
+          first_meet(commit_of(i), commit_of(j), c) != npos) {
+        hit[i] = static_cast<int>(j);
+        return;
+      }
+    }
+  };
+  // pass 2, the steering a flagged vehicle brakes with. Its braking path is held
+  // against what each neighbour will do: an unflagged one's commit path, a
+  // flagged one's braking path (its wheels' until it has chosen, then the one
+  // chosen). Tried in turn: the command's steering, the wheels', straight, full
+  // lock either way; the first whose braking path is clear and keeps the body
+  // on the road. A vehicle with none waits until every other flagged vehicle has
+  // chosen (in index order), then takes the first such path against those
+  // choices; else the first clear one that leaves the road by at most
+  // `road_slack`; else the one on the road whose path meets another's latest;
+  // but where that meeting is at once (the next step or the one after), the one
+  // that meets latest among those that leave the road by at most kFallbackDepth:
+  // the vehicle plans again at the next step, and an imminent contact is worse
+  // than a brief excursion; else the wheels' (decisions.md D36)
+  constexpr double kFallbackDepth = 0.3;  // m
+  constexpr size_t kImminent = 1;         // path steps
+  // the try whose path meets another's latest (the shallower one of a tie)
+  struct Latest {
+    int t = -1;
+    size_t step = 0;
+    double depth = 0.0;
+    void offer(int t_, size_t step_, double depth_) {
+      if (t < 0 || step_ > step || (step_ == step && depth_ < depth)) {
+        t = t_;
+        step = step_;
+        depth = depth_;
+      }
+    }
+  };
+  auto first_block = [&](size_t i, const std::vector<Body>& mine) {
+    size_t first = npos;
+    for (size_t j : others) {
+      const std::vector<Body>& theirs = hit[j] >= 0 ? braking_of(j) : commit_of(j);
+      first = std::min(first, first_meet(mine, theirs, clear_of(i, j)));
+    }
+    return first;
+  };
+  // true when a steering is chosen (always on the last round)
+  auto steer = [&](size_t i, bool last_round) {
+    gather(i);
     const double dmax = deg2rad(vp.delta_max_deg);
     const double tries[5] = {commands[i].delta, wheels[i], 0.0, -dmax, dmax};
     std::vector<Body> alt;
+    int pick = -1;
     int slack_first = -1;
-    int on_road_first = -1;
-    for (int t = 0; t < 5; ++t) {
+    Latest on_road, excursion;
+    for (int t = 0; t < 5 && pick < 0; ++t) {
       roll(states[i], brake, tries[t], tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
         for (const Body& b : alt) depth = std::max(depth, offroad_depth(b));
-      const bool clear = blocked(i, alt) < 0;
-      if (clear && depth <= road_tolerance) {
-        (*brake_steer)[i] = tries[t];
-        return;
-      }
+      const size_t meets = first_block(i, alt);
+      const bool clear = meets == npos;
+      if (clear && depth <= road_tolerance) pick = t;
       if (clear && depth <= road_slack && slack_first < 0) slack_first = t;
-      if (depth <= road_tolerance && on_road_first < 0) on_road_first = t;
+      if (depth <= road_tolerance) on_road.offer(t, meets, depth);
+      if (depth <= kFallbackDepth) excursion.offer(t, meets, depth);
     }
-    (*brake_steer)[i] = slack_first >= 0     ? tries[slack_first]
-                        : on_road_first >= 0 ? tries[on_road_first]
-                                             : wheels[i];
+    if (pick < 0 && !last_round) return false;
+    if (pick < 0) pick = slack_first;
+    if (pick < 0 && on_road.t >= 0 && on_road.step > kImminent) pick = on_road.t;
+    if (pick < 0 && excursion.t >= 0 && (on_road.t < 0 || excursion.step > on_road.step))
+      pick = excursion.t;
+    if (pick < 0) pick = on_road.t;
+    (*brake_steer)[i] = pick >= 0 ? tries[pick] : wheels[i];
+    roll(states[i], brake, (*brake_steer)[i], (*brake_steer)[i], braking[i]);
+    return true;
   };
   if (which.empty()) {
-    for (size_t i = 0; i < n; ++i) check(i);
+    for (size_t i = 0; i < n; ++i) flag(i);
   } else {
-    for (size_t i : which) check(i);
+    for (size_t i : which) flag(i);
+  }
+  if (brake_steer != nullptr) {
+    std::vector<size_t> waiting;
+    for (size_t i = 0; i < n; ++i)
+      if (hit[i] >= 0 && !steer(i, false)) waiting.push_back(i);
+    for (size_t i : waiting) steer(i, true);
   }
   return hit;
 }

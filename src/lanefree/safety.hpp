@@ -70,6 +70,12 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
                                     const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
                                     double clearance, std::span<const size_t> which);
 
+// A creep of a standing or slow vehicle (decisions.md D20): does its first step
+// under `first`, then braking at F_min with the same steering until it stands,
+// bring its body into contact with one of `others` that it does not touch now?
+bool creep_touches(const VehicleState& s, Control first, const VehicleParams& vp, double dt,
+                   std::span<const Body> others);
+
 // Braking-path guard (decisions.md D36), the stop-in-time form of the contact
 // guard. A vehicle's braking path is the one it follows braking at F_min with
 // its wheels held where they are (`wheels`, last step's steering) until it
@@ -83,9 +89,13 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
 // grows with the pair's speed, from 0 at rest to `clearance` at 2 m/s.
 // With `brake_steer`, the steering each flagged vehicle should brake with: the
 // command's, its wheels', straight or full lock, the first whose braking path is
-// clear and goes no deeper off the road (`offroad_depth`) than `road_tolerance`;
-// else the first clear one within `road_slack`; else the first on the road;
-// else the wheels'.
+// clear and goes no deeper off the road (`offroad_depth`) than `road_tolerance`.
+// Clear of what the others will do: an unflagged vehicle's commit path, a
+// flagged one's braking path (its wheels' until it has chosen, then its
+// choice); flagged vehicles choose in index order, and one with no such path
+// waits until all others have chosen. Then: the first clear one within
+// `road_slack`; else the one that meets another's path latest among those at
+// most 0.3 m off the road; else the wheels'.
 std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const Control> commands,
                                        std::span<const double> wheels, const SpatialGrid& grid,

@@ -39,11 +39,9 @@ Model::Model(const ScenarioDef& def)
     const Branch& b = geometry.branch(k);
     ExitArc ea;
     const double rho = P.corridor.exit_arc_radius;
-    ea.active = b.exit_width < P.corridor.exit_arc_width;
-    const double lat = -0.5 * b.exit_width;
-    const double R = geometry.outer_radius();
-    const Vec2 mouth = std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
-    const Vec2 start = mouth - rho * b.a - rho * b.n;
+    ea.active = has_exit_arc(geometry, k, P.corridor);
+    const Vec2 mouth = exit_mouth_point(geometry, k);
+    const Vec2 start = exit_arc_start(geometry, k, rho);
     ea.approach = {
         b.angle, b.a, b.n, mouth, std::sqrt(2.0) * rho + 0.75 * rho, std::sqrt(2.0) * rho};
     ea.start_radius = norm(start);
@@ -847,6 +845,8 @@ template <class Decide>
 std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
                                                   Decide&& decide_for) {
   std::vector<size_t> released;
+  std::vector<int> near;
+  std::vector<Body> thirds;
   const Model& m = *model_;
   const VehicleParams& vp = m.params().vehicle;
   const double dt = m.params().simulation.dt;
@@ -880,6 +880,20 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     // ladder that the two have now and the path keeps
     const double dmax = deg2rad(vp.delta_max_deg);
     const double tries[3] = {d.delta, -dmax, dmax};
+    // the braking-path guard checks the creep again against everybody: its first
+    // step, braked to rest, must not touch a third vehicle where it stands
+    // (else the guard stops it, and the release is tried again for ever)
+    grid_.query(state_.x[a], state_.y[a], no_collision_distance(vp.length, vp.width) + 1.0, near);
+    thirds.clear();
+    for (int jj : near) {
+      const size_t j = static_cast<size_t>(jj);
+      if (j != a && j != b)
+        thirds.push_back({{state_.x[j], state_.y[j]}, state_.theta[j], vp.length, vp.width});
+    }
+    const VehicleState s_a{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
+    auto clear_of_third = [&](double delta) {
+      return !creep_touches(s_a, {d.F, delta}, vp, dt, thirds);
+    };
     int chosen = -1;
     for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear, 0.05 * kClear,
                      0.02 * kClear, 0.01 * kClear}) {
@@ -895,7 +909,7 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
           if (bodies_overlap(body, grown)) clear = false;
           if (k > 0 && !m.geometry.body_on_road(body)) clear = false;
         }
-        if (clear) chosen = k;
+        if (clear && clear_of_third(tries[k])) chosen = k;
       }
       if (chosen >= 0) break;
     }
