@@ -807,9 +807,10 @@ TEST(BrakingPathGuard, AFlaggedVehicleBrakesWithTheFirstClearSteering) {
 // 2 deg towards it, the left one steering 4 deg right into it. Against the left
 // one's wheels the right one has no clear path on the road; its only path on
 // the road is full lock left, into the other. Once the left one has chosen
-// (its command, clear of the right one's wheels), the right one brakes straight,
-// the path that meets the other's latest among those within 0.3 m of the road:
-// no swerve into the other (the first steps are clear; the next step plans again)
+// (its command, clear of the right one's wheels), the right one's only path on
+// the road still meets the other at once, so it brakes straight, the path that
+// meets the other latest among those within 0.3 m of the road: no swerve into
+// the other (the first steps are clear; the next step plans again)
 TEST(BrakingPathGuard, TwoFlaggedVehiclesChooseAgainstEachOther) {
   const VehicleParams vp;
   const double gap = 1.2 + vp.width;

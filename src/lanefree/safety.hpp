@@ -94,8 +94,9 @@ bool creep_touches(const VehicleState& s, Control first, const VehicleParams& vp
 // flagged one's braking path (its wheels' until it has chosen, then its
 // choice); flagged vehicles choose in index order, and one with no such path
 // waits until all others have chosen. Then: the first clear one within
-// `road_slack`; else the one that meets another's path latest among those at
-// most 0.3 m off the road; else the wheels'.
+// `road_slack`; else the one on the road that meets another's path latest, or,
+// where that meeting is imminent (within 2 path steps), the one that meets
+// latest among those at most 0.3 m off the road; else the wheels'.
 std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const Control> commands,
                                        std::span<const double> wheels, const SpatialGrid& grid,
