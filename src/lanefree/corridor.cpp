@@ -127,6 +127,8 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
 }
 
 Vec2 exit_mouth_point(const Roundabout& g, int branch) {
+  // the point of Branch::exit_point; kept in this form (R unit(exit_point) differs
+  // in the last bits, and the runs' outputs with it)
   const Branch& b = g.branch(branch);
   const double lat = -0.5 * b.exit_width;
   const double R = g.outer_radius();

@@ -313,18 +313,32 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
   return hit;
 }
 
+namespace {
+
+// the bodies of a vehicle that applies `first` for one step, then brakes at
+// F_min with steering `delta_after` until it stands: steps 1.., never empty
+// (the last one stands for all later steps)
+void roll_to_rest(VehicleState s, Control first, double delta_after, const VehicleParams& vp,
+                  double dt, std::vector<Body>& out) {
+  out.clear();
+  s = step_exact(s, first, vp.length, dt, nullptr);
+  out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+  while (s.v > 0.0) {
+    s = step_exact(s, {vp.F_min, delta_after}, vp.length, dt, nullptr);
+    out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+  }
+}
+
+}  // namespace
+
 bool creep_touches(const VehicleState& s0, Control first, const VehicleParams& vp, double dt,
                    std::span<const Body> others) {
   const Body now{{s0.x, s0.y}, s0.theta, vp.length, vp.width};
-  VehicleState s = step_exact(s0, first, vp.length, dt, nullptr);
-  // a slow vehicle (under 1 m/s) stands within a few steps; the bound is a guard
-  for (int k = 0; k < 100; ++k) {
-    const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
+  std::vector<Body> path;
+  roll_to_rest(s0, first, first.delta, vp, dt, path);
+  for (const Body& body : path)
     for (const Body& o : others)
       if (!bodies_overlap(now, o) && bodies_overlap(body, o)) return true;
-    if (s.v <= 0.0) break;
-    s = step_exact(s, {vp.F_min, first.delta}, vp.length, dt, nullptr);
-  }
   return false;
 }
 
@@ -340,26 +354,18 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
   const double brake = vp.F_min;
-  // paths: bodies at steps 1.. until at rest (the last one stands for all later
-  // steps), rolled when first needed (a rolled path is never empty)
+  // paths (roll_to_rest), rolled when first needed: empty = not rolled yet
   std::vector<std::vector<Body>> braking(n), commit(n);
-  auto roll = [&](VehicleState s, double first_F, double delta_first, double delta_after,
-                  std::vector<Body>& out) {
-    out.clear();
-    s = step_exact(s, {first_F, delta_first}, vp.length, dt, nullptr);
-    out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
-    while (s.v > 0.0) {
-      s = step_exact(s, {brake, delta_after}, vp.length, dt, nullptr);
-      out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
-    }
+  auto brake_with = [&](size_t i, double delta, std::vector<Body>& out) {
+    roll_to_rest(states[i], {brake, delta}, delta, vp, dt, out);
   };
   auto braking_of = [&](size_t i) -> const std::vector<Body>& {
-    if (braking[i].empty()) roll(states[i], brake, wheels[i], wheels[i], braking[i]);
+    if (braking[i].empty()) brake_with(i, wheels[i], braking[i]);
     return braking[i];
   };
   auto commit_of = [&](size_t i) -> const std::vector<Body>& {
     if (commit[i].empty())
-      roll(states[i], commands[i].F, commands[i].delta, commands[i].delta, commit[i]);
+      roll_to_rest(states[i], commands[i], commands[i].delta, vp, dt, commit[i]);
     return commit[i];
   };
   auto at = [](const std::vector<Body>& p, size_t k) -> const Body& {
@@ -410,9 +416,8 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   // pass 1, the flags: the first of `others` whose braking or commit path i's
   // commit path meets
-  auto moving = [&](size_t i) { return !(states[i].v <= 0.0 && commands[i].F <= 0.0); };
   auto flag = [&](size_t i) {
-    if (!moving(i)) return;  // standing and staying put
+    if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
     gather(i);
     for (size_t j : others) {
       const double c = clear_of(i, j);
@@ -469,7 +474,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     int slack_first = -1;
     Latest on_road, excursion;
     for (int t = 0; t < 5 && pick < 0; ++t) {
-      roll(states[i], brake, tries[t], tries[t], alt);
+      brake_with(i, tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
         for (const Body& b : alt) depth = std::max(depth, offroad_depth(b));
@@ -487,7 +492,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       pick = excursion.t;
     if (pick < 0) pick = on_road.t;
     (*brake_steer)[i] = pick >= 0 ? tries[pick] : wheels[i];
-    roll(states[i], brake, (*brake_steer)[i], (*brake_steer)[i], braking[i]);
+    brake_with(i, (*brake_steer)[i], braking[i]);
     return true;
   };
   if (which.empty()) {
