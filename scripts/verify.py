@@ -16,6 +16,11 @@ per run:
     saturation   mean exits over the densest quarter of samples (most vehicles on
                  the ring) / mean exits over the best quarter (most exits); full-
                  length samples only, a quarter is ceil(n / 4)   target >= --min-saturation
+    sat (start)  the same, with the densest quarter chosen by on_roundabout_start (the
+                 ring count at each sample's first step) instead of the sample mean;
+                 reported only. A sample whose exits stall holds more vehicles on
+                 average for that reason alone; its starting count does not depend on
+                 its own exits (docs/decisions.md D31). "-" for runs without the column
     capacity     mean exits of the best quarter, per hour (veh/h; reported only)
     ended        how the run ended: empty (+ drain time after the last release),
                  drain_limit, duration or collision (reported only)
@@ -94,12 +99,30 @@ def measures(macro):
     return min_speed, saturation, capacity
 
 
+def start_saturation(macro):
+    """saturation with the densest quarter by the ring count at each sample's start
+    (on_roundabout_start); nan when the column is missing or no sample is full."""
+    if "on_roundabout_start" not in macro:
+        return math.nan
+    length = macro["t_end"] - macro["t_start"]
+    full = [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
+    if not full:
+        return math.nan
+    exits = [float(macro["exited"][i]) for i in full]
+    start = [float(macro["on_roundabout_start"][i]) for i in full]
+    best = quarter_mean(exits)
+    k = max(1, math.ceil(len(full) / 4))
+    densest = sorted(range(len(full)), key=lambda i: (-start[i], i))[:k]
+    return sum(exits[i] for i in densest) / k / best if best > 0 else math.nan
+
+
 def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
     if not os.path.isdir(run_dir):
         raise InputError(f"{run_dir}: not a directory (expected a lanefree run directory)")
     s = read_summary(os.path.join(run_dir, "summary.json"))
     macro = read_macro(os.path.join(run_dir, "macro.csv"))
     min_speed, saturation, capacity = measures(macro)
+    sat_start = start_saturation(macro)
     checks = {
         "collisions": s["collisions"] == 0,
         "offroad": s["offroad"] == 0,
@@ -121,6 +144,7 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
         "exited": f"{s['exited']}/{s['trips']}",
         "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
         "saturation": "-" if math.isnan(saturation) else f"{saturation:.2f}",
+        "sat (start)": "-" if math.isnan(sat_start) else f"{sat_start:.2f}",
         "capacity": "-" if math.isnan(capacity) else f"{capacity:.0f}",
         "ended": ended,
         "checks": checks,
@@ -128,7 +152,7 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
 
 
 COLUMNS = ["run", "policy", "collisions", "offroad", "exited", "min speed", "saturation",
-           "capacity", "ended", "result"]
+           "sat (start)", "capacity", "ended", "result"]
 
 
 def table(rows):
@@ -138,7 +162,7 @@ def table(rows):
         r = dict(r, result="PASS" if not failed else "FAIL: " + ", ".join(failed))
         cells.append([r[c] for c in COLUMNS])
     heads = ["run", "policy", "collisions", "offroad", "exited", "min v (m/s)", "saturation",
-             "capacity (veh/h)", "ended", "result"]
+             "sat (start)", "capacity (veh/h)", "ended", "result"]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
     out = ["  ".join(h.ljust(w) for h, w in zip(heads, widths)).rstrip(),
            "  ".join("-" * w for w in widths)]

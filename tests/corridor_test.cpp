@@ -10,6 +10,7 @@
 
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
+#include "lanefree/orientation.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/scenario_io.hpp"
 
@@ -178,6 +179,24 @@ TEST(CorridorContains, NextBranchArc) {
   EXPECT_FALSE(c.contains(g, polar_pt(70.0, 20.0), c.total + 0.01));
 }
 
+TEST(CorridorContains, NextBranchLoopToANarrowExitMovesTheArcIn) {
+  // decisions.md D37: Wagram -> Mac-Mahon (4.4 m exit) keeps its deepest loop, from
+  // the entry's median point, 3 m outside the inner arc; Champs-Elysees -> Friedland
+  // (6.6 m exit) keeps the arc at 65 m
+  const Roundabout& g = etoile();
+  const Corridor c = corridor(3, 4);
+  ASSERT_EQ(c.kind, OdKind::NextBranch);
+  const double deepest =
+      exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, 4), g.branch(4).angle);
+  EXPECT_LT(deepest, 70.0);
+  EXPECT_GT(deepest, 55.0);
+  EXPECT_NEAR(c.arc_radius, std::min(65.0, deepest - 3.0), 1e-9);
+  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-9);
+  CorridorParams off = etoile_scenario().params.corridor;
+  off.next_branch_loop = false;
+  EXPECT_NEAR(make_corridor(g, 3, 4, off).arc_radius, 65.0, 1e-9);
+}
+
 TEST(CorridorContains, InvisibleApproachLine) {
   const Roundabout& g = etoile();
   const Corridor c = corridor(0, 6);  // Champs-Elysees -> Grande-Armee (180 deg)
@@ -271,9 +290,12 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
         EXPECT_GE(norm(pl[i]), kRin - 1e-9);
         EXPECT_LE(norm(pl[i]), kRout + 1e-9);
       }
-      // interior arc points: next-branch on the 65 m arc, invisible on the island
+      // interior arc points: next-branch on its arc (65 m, or moved in for the exit
+      // loop to a narrow exit, D37), invisible on the island
       if (c.kind == OdKind::NextBranch) {
-        EXPECT_NEAR(norm(pl[1]), 65.0, 1e-9);
+        EXPECT_NEAR(norm(pl[1]), c.arc_radius, 1e-9);
+        EXPECT_NEAR(c.arc_radius,
+                    has_exit_arc(g, d, etoile_scenario().params.corridor) ? 62.19 : 65.0, 0.01);
       }
       if (c.kind == OdKind::Invisible) {
         EXPECT_NEAR(norm(pl[1]), kRin, 1e-9);

@@ -95,6 +95,26 @@ TEST(MacroObserver, ClockwiseAndOffRingCrossingsDoNotCount) {
   for (auto c : s.crossings) EXPECT_EQ(c, 0);
   EXPECT_DOUBLE_EQ(s.on_ring, 1.0);
   EXPECT_DOUBLE_EQ(s.on_network, 3.0);
+  EXPECT_EQ(s.on_ring_start, 1);
+}
+
+TEST(MacroObserver, RingCountAtTheSampleStartIsItsFirstStep) {
+  // D31: 1 vehicle on the ring for the first 5 steps of each 10-step sample, 3 for
+  // the rest; a sample's on_roundabout_start is its first step's count (1), its
+  // on_roundabout the mean (2); a vehicle on the branch (35 m) counts in neither
+  auto obs = feed(20, 5.0, [](int k) {
+    std::vector<MacroVehicle> v{polar(0, 25.0, 0.1, 1.0), polar(9, 35.0, 0.1, 1.0)};
+    if (k % 10 >= 5) {
+      v.push_back(polar(1, 25.0, 1.0, 1.0));
+      v.push_back(polar(2, 25.0, 2.0, 1.0));
+    }
+    return v;
+  });
+  ASSERT_EQ(obs.samples().size(), 2U);
+  for (const MacroSample& s : obs.samples()) {
+    EXPECT_EQ(s.on_ring_start, 1);
+    EXPECT_DOUBLE_EQ(s.on_ring, 2.0);
+  }
 }
 
 TEST(MacroObserver, CrossingOnTheRingEdgesAndExactlyOnTheLine) {
@@ -204,7 +224,7 @@ TEST(MacroCsv, HeaderAndFormat) {
   std::getline(in, header);
   EXPECT_EQ(header.rfind("t_start,t_end,on_roundabout,exited,mean_speed,flow_vph,entered,released,"
                          "queued,max_queue,"
-                         "on_network,det_0,det_1,det_2,det_3,max_queue_0,",
+                         "on_network,on_roundabout_start,det_0,det_1,det_2,det_3,max_queue_0,",
                          0),
             0U)
       << header;

@@ -204,13 +204,19 @@ TEST(ExitArc, ChordTangentPropertyGivesTheHeadingAndRadius) {
   EXPECT_NEAR(wrap_pi(exit_arc_heading(p, m, axis) - axis), 0.0, 0.02);
 }
 
-TEST(ExitArc, SampleZoneWeightAndSteepChords) {
+// an exit along +x whose mouth point lies on the 84 m outer circle, 2.2 m clockwise of the axis
+ExitApproach etoile_like_exit() {
   ExitApproach ea;
   ea.theta_axis = 0.0;
   ea.a = {1.0, 0.0};
   ea.n = {0.0, 1.0};
-  const Vec2 m{std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
-  ea.mouth = m;
+  ea.mouth = {std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
+  return ea;
+}
+
+TEST(ExitArc, SampleZoneWeightAndSteepChords) {
+  ExitApproach ea = etoile_like_exit();
+  const Vec2 m = ea.mouth;
   ea.far = 20.0;
   ea.near = 11.0;
   // beyond `far`, past the mouth along the axis, or on its counter-clockwise side: not in the zone
@@ -230,6 +236,37 @@ TEST(ExitArc, SampleZoneWeightAndSteepChords) {
   const ExitArcSample steep = exit_arc_sample(m - Vec2{1.5, 9.0}, ea);
   EXPECT_TRUE(steep.in_zone);
   EXPECT_NEAR(steep.heading, 0.5 * kPi, 1e-12);
+}
+
+// decisions.md D37: the exit loop of a next-branch OD, any chord
+TEST(ExitLoop, LoopsInwardFromTheOuterCircleAndArrivesAlongTheAxis) {
+  ExitApproach ea = etoile_like_exit();
+  const Vec2 m = ea.mouth;
+  // past the mouth along the axis or on its counter-clockwise side: none
+  EXPECT_FALSE(exit_loop_sample(m + Vec2{0.5, -3.0}, ea).valid);
+  EXPECT_FALSE(exit_loop_sample(m + Vec2{-3.0, 0.5}, ea).valid);
+  // on the outer circle 25 deg upstream (an entry of the branch before): the arc
+  // would hold the steep chord at 45 deg (heading along the ring's tangent), the
+  // loop heads into the ring, more than 90 deg from the axis
+  const Vec2 p = 84.0 * unit(deg2rad(-25.0));
+  const ExitLoopSample ls = exit_loop_sample(p, ea);
+  ASSERT_TRUE(ls.valid);
+  EXPECT_GT(std::abs(wrap_pi(ls.heading - ea.theta_axis)), 0.5 * kPi);
+  EXPECT_NEAR(ls.heading, exit_arc_heading(p, m, ea.theta_axis), 1e-12);
+  EXPECT_NEAR(ls.radius, exit_arc_radius(p, m, ea.theta_axis), 1e-12);
+  // following the field from p: the loop keeps its radius, reaches m along the axis,
+  // and its innermost point is exit_loop_inner_radius
+  Vec2 q = p;
+  double deepest = norm(q);
+  for (int k = 0; k < 200000 && norm(m - q) > 0.05; ++k) {  // midpoint rule, 1 mm steps
+    const Vec2 mid = q + 5e-4 * unit(exit_loop_sample(q, ea).heading);
+    q = q + 1e-3 * unit(exit_loop_sample(mid, ea).heading);
+    deepest = std::min(deepest, norm(q));
+  }
+  EXPECT_LT(norm(m - q), 0.06);
+  EXPECT_NEAR(wrap_pi(exit_arc_heading(q, m, ea.theta_axis) - ea.theta_axis), 0.0, 0.02);
+  EXPECT_NEAR(exit_loop_inner_radius(p, m, ea.theta_axis), deepest, 0.01);
+  EXPECT_LT(deepest, 84.0 - 10.0);
 }
 
 }  // namespace

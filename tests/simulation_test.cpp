@@ -250,13 +250,19 @@ TEST(SimulationRelease, StartsNoFasterThanItCanStopBehindAVehicleOfItsHalf) {
 // Heading off the exit axis (rad) when the body front crosses the outer circle, for
 // each lone vehicle of `ods`; every one must leave by its destination with its body
 // on the road.
-std::vector<double> mouth_misalignment(ScenarioDef sc,
-                                       const std::vector<std::pair<int, int>>& ods) {
+// `lateral`: where each is released across its entry half, as a share of its width
+// (default: the centre).
+std::vector<double> mouth_misalignment(ScenarioDef sc, const std::vector<std::pair<int, int>>& ods,
+                                       const std::vector<double>& lateral = {}) {
   sc.params.release.random_lateral = false;
   sc.demand.vehicles.clear();
-  for (size_t k = 0; k < ods.size(); ++k)
+  for (size_t k = 0; k < ods.size(); ++k) {
     sc.demand.vehicles.push_back(
         demand(60.0 * static_cast<double>(k), ods[k].first, ods[k].second));
+    if (k < lateral.size())
+      sc.demand.vehicles.back().lateral =
+          lateral[k] * sc.geometry.branches[static_cast<size_t>(ods[k].first)].entry_width;
+  }
   const Outcome o = run(sc, true);
   EXPECT_EQ(o.audit.collision_events, 0);
   EXPECT_EQ(o.audit.offroad_steps, 0);
@@ -292,6 +298,33 @@ TEST(SimulationExitArc, NarrowExitsAreReachedCloserToTheirAxis) {
     sum_without += without[k];
   }
   EXPECT_LT(sum_with, 0.8 * sum_without);
+}
+
+TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {
+  // decisions.md D37: Wagram -> Mac-Mahon (3 -> 4) and Kleber -> Iena (9 -> 10)
+  // released near the median, in the middle and near the edge of their entry half
+  std::vector<std::pair<int, int>> ods;
+  std::vector<double> lateral;
+  for (const std::pair<int, int>& od : {std::pair{3, 4}, std::pair{9, 10}})
+    for (double f : {0.15, 0.5, 0.85}) {
+      ods.push_back(od);
+      lateral.push_back(f);
+    }
+  const std::vector<double> with_loop = mouth_misalignment(etoile(), ods, lateral);
+  ScenarioDef off = etoile();
+  off.params.corridor.next_branch_loop = false;
+  const std::vector<double> without = mouth_misalignment(off, ods, lateral);
+  double sum_with = 0.0, sum_without = 0.0;
+  for (size_t k = 0; k < ods.size(); ++k) {
+    std::printf("%d -> %d at %.0f %%: %.1f deg off the axis with the loop, %.1f deg without\n",
+                ods[k].first, ods[k].second, 100.0 * lateral[k], rad2deg(with_loop[k]),
+                rad2deg(without[k]));
+    EXPECT_GE(with_loop[k], 0.0) << "never crossed the mouth";
+    EXPECT_LT(with_loop[k], deg2rad(20.0));
+    sum_with += with_loop[k];
+    sum_without += without[k];
+  }
+  EXPECT_LT(sum_with, 0.5 * sum_without);
 }
 
 TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {

@@ -4,6 +4,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "lanefree/orientation.hpp"
+
 namespace lanefree {
 
 const char* to_string(OdKind k) {
@@ -73,7 +75,11 @@ ConstraintGroup either(Constraint a, Constraint b, bool hard) {
   return g;
 }
 
+// m between the deepest exit loop of a next-branch OD and its corridor's inner arc (D37)
+constexpr double kLoopRoom = 3.0;
+
 // is there any branch strictly between origin and destination (counter-clockwise)?
+
 bool is_next_branch(const Roundabout& g, int o, int d) {
   if (o == d) return false;
   const double span = wrap_2pi(g.branch(d).angle - g.branch(o).angle);
@@ -108,6 +114,13 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   if (is_next_branch(g, origin, destination)) {
     c.kind = OdKind::NextBranch;
     c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
+    if (cp.next_branch_loop && has_exit_arc(g, destination, cp)) {
+      // D37: the loop from the entry's median point (the deepest of the loops from
+      // the entry half) lies outside the inner arc, with kLoopRoom to spare
+      const double deepest =
+          exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, destination), bd.angle);
+      c.arc_radius = std::max(g.inner_radius(), std::min(c.arc_radius, deepest - kLoopRoom));
+    }
   } else if (chord_clear) {
     c.kind = OdKind::Visible;
     c.chord_nrm = unit(bo.angle + 0.5 * c.total);

@@ -132,6 +132,7 @@ void MacroObserver::observe(const MacroFrame& f) {
     s.speed_sum += mv.v;
   }
   s.ring_vehicle_steps += ring;
+  if (s.steps == 1) s.on_ring_start = ring;
   // running means over the steps of the sample
   const double k = static_cast<double>(s.steps);
   s.on_ring += (static_cast<double>(ring) - s.on_ring) / k;
@@ -163,17 +164,18 @@ std::string macro_csv(const std::vector<MacroSample>& samples, std::size_t detec
                       std::size_t entrances) {
   std::string out =
       "t_start,t_end,on_roundabout,exited,mean_speed,flow_vph,entered,released,queued,max_queue,on_"
-      "network";
+      "network,on_roundabout_start";
   for (std::size_t k = 0; k < detectors; ++k) out += fmt::format(",det_{}", k);
   for (std::size_t e = 0; e < entrances; ++e) out += fmt::format(",max_queue_{}", e);
   out += '\n';
   fmt::memory_buffer buf;
   for (const MacroSample& s : samples) {
     const double v = s.mean_speed();
-    fmt::format_to(std::back_inserter(buf), "{:.3f},{:.3f},{:.3f},{},{},{:.3f},{},{},{},{},{:.3f}",
-                   s.t_start, s.t_end, s.on_ring, s.exited,
-                   std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(), s.flow_vph(),
-                   s.entered, s.released, s.queued, s.max_queue_any(), s.on_network);
+    fmt::format_to(std::back_inserter(buf),
+                   "{:.3f},{:.3f},{:.3f},{},{},{:.3f},{},{},{},{},{:.3f},{}", s.t_start, s.t_end,
+                   s.on_ring, s.exited, std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(),
+                   s.flow_vph(), s.entered, s.released, s.queued, s.max_queue_any(), s.on_network,
+                   s.on_ring_start);
     for (std::size_t k = 0; k < detectors; ++k)
       fmt::format_to(std::back_inserter(buf), ",{}", k < s.crossings.size() ? s.crossings[k] : 0);
     for (std::size_t e = 0; e < entrances; ++e)

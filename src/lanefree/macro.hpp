@@ -46,6 +46,9 @@ struct MacroSample {
   std::int64_t steps = 0;   // steps in the sample
   double on_ring = 0.0;     // vehicles on the ring, averaged over the steps
   double on_network = 0.0;  // vehicles on the road (ring and branches), averaged over the steps
+  // vehicles on the ring at the sample's first step: unlike on_ring, not moved by the
+  // sample's own exits and entries (decisions.md D31)
+  std::int64_t on_ring_start = 0;
   double speed_sum = 0.0;   // m/s, sum of v over ring vehicle-steps
   std::int64_t ring_vehicle_steps = 0;
   std::int64_t exited = 0;    // vehicles out of the network during the sample

@@ -80,4 +80,25 @@ ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
   return out;
 }
 
+ExitLoopSample exit_loop_sample(Vec2 p, const ExitApproach& ea) {
+  ExitLoopSample out;
+  const Vec2 d = ea.mouth - p;
+  if (dot(d, ea.a) <= 0.0 || dot(d, ea.n) <= 0.0) return out;
+  out.valid = true;
+  out.heading = exit_arc_heading(p, ea.mouth, ea.theta_axis);
+  out.radius = exit_arc_radius(p, ea.mouth, ea.theta_axis);
+  return out;
+}
+
+double exit_loop_inner_radius(Vec2 p, Vec2 m, double theta_axis) {
+  // centre c = m + k n on the normal through m, |p - m|^2 = 2 k (p - m).n; the
+  // circle's nearest point to the origin lies |c| - |k| from it
+  const Vec2 nrm = perp(unit(theta_axis));
+  const Vec2 d = p - m;
+  const double side = dot(d, nrm);
+  if (std::abs(side) < 1e-12) return norm(m);
+  const double k = dot(d, d) / (2.0 * side);
+  return std::max(0.0, norm(m + k * nrm) - std::abs(k));
+}
+
 }  // namespace lanefree

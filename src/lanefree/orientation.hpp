@@ -52,4 +52,18 @@ struct ExitArcSample {
 };
 ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea);
 
+// Exit loop (decisions.md D37): for a next-branch OD, which enters the ring too close
+// to the mouth for the arc, the circle through p that reaches m along the axis,
+// whatever its chord (no kMaxChord limit: this circle loops inward from the entry and
+// comes back out to the mouth). Defined upstream of m and short of it along the axis.
+struct ExitLoopSample {
+  bool valid = false;
+  double heading = 0.0;  // rad, the circle's heading at p
+  double radius = 0.0;   // m
+};
+ExitLoopSample exit_loop_sample(Vec2 p, const ExitApproach& ea);
+
+// Innermost radius (distance from the roundabout centre) of that circle through p, m.
+double exit_loop_inner_radius(Vec2 p, Vec2 m, double theta_axis);
+
 }  // namespace lanefree

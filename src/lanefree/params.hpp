@@ -130,6 +130,10 @@ struct CorridorParams {
   // m/s^2: on the arc the desired speed is at most sqrt(a rho) for the arc's radius
   // rho at the vehicle, and rises by 2 a per metre farther from the mouth
   double exit_arc_accel = 3.0;
+  // a next-branch OD to such an exit loops into the ring on the circle through the
+  // vehicle that reaches the mouth point along the axis, its corridor's inner arc
+  // moved in to hold that loop (decisions.md D37); false: (27) alone, as before
+  bool next_branch_loop = true;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C

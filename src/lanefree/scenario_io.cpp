@@ -126,6 +126,7 @@ void corridor_fields(P& p, F& f) {
   f("exit_arc_width", p.exit_arc_width);
   f("exit_arc_radius", p.exit_arc_radius);
   f("exit_arc_accel", p.exit_arc_accel);
+  f("next_branch_loop", p.next_branch_loop);
 }
 
 template <class P, class F>

@@ -183,20 +183,35 @@ const Model::ExitArc* narrow_exit_of(const Model& m, int destination) {
 }
 
 // The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
-// a next-branch OD enters where the arc would start, so it keeps (27) alone (D33).
+// a next-branch OD enters where the arc would start, so it takes none (D33; it
+// loops in instead, D37).
 const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
   if (m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
   return narrow_exit_of(m, destination);
 }
 
+// The narrow exit a next-branch OD loops to (D37), or nullptr.
+const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination) {
+  if (!m.params().corridor.next_branch_loop) return nullptr;
+  if (m.corridor(origin, destination).kind != OdKind::NextBranch) return nullptr;
+  return narrow_exit_of(m, destination);
+}
+
 // The desired deviation on the ring at p: (27) towards the exit point, or for a
-// narrow exit (27) towards the start of the exit arc, then the arc (D33).
+// narrow exit (27) towards the start of the exit arc, then the arc (D33), or for a
+// next-branch OD to a narrow exit the exit loop (D37).
 // `remaining` is the angle left to the exit point (rad).
 double ring_deviation(const Model& m, double alpha, int origin, int destination, Vec2 p,
                       double remaining) {
   const Roundabout& g = m.geometry;
   const double r = norm(p);
   const double phi = std::atan2(p.y, p.x);
+  // D37: a next-branch OD to a narrow exit follows the circle through it that
+  // reaches the mouth point along the axis, while it is upstream of the mouth
+  if (const Model::ExitArc* loop = exit_loop_of(m, origin, destination)) {
+    const ExitLoopSample ls = exit_loop_sample(p, loop->approach);
+    if (ls.valid) return wrap_pi(ls.heading - (phi + 0.5 * kPi));
+  }
   const Model::ExitArc* ea = exit_arc_of(m, origin, destination);
   if (ea == nullptr)
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
@@ -231,7 +246,23 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
   // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
+  const Model::ExitArc* exit_loop = exit_loop_of(m, ego.origin, ego.destination);
   const Model::ExitArc* exit_arc = ring ? narrow_exit_of(m, ego.destination) : nullptr;
+  if (exit_loop != nullptr && ego.phase != Phase::ExitBranch) {
+    // D37: at most sqrt(a r) on the loop of radius r, and on the entry branch at
+    // most what brakes to it at a/2 by the outer circle
+    const ExitLoopSample ls = exit_loop_sample(p, exit_loop->approach);
+    if (ls.valid) {
+      const double a = P.corridor.exit_arc_accel;
+      const double rr =
+          std::clamp(ls.radius, P.corridor.exit_arc_radius, 4.0 * exit_loop->approach.near);
+      const double to_ring =
+          ring ? 0.0 : std::max(0.0, norm(p + vp.length * unit(ego.obs.theta)) - g.outer_radius());
+      v_star =
+          std::max(std::min(v_star, std::sqrt(a * (rr + to_ring))), P.density.min_desired_speed);
+      exit_arc = nullptr;
+    }
+  }
   if (exit_arc != nullptr) {
     const ExitApproach& ea = exit_arc->approach;
     const ExitArcSample arc = exit_arc_sample(p, ea);

@@ -168,6 +168,12 @@ class VerifyTest(TempDirTestCase):
         self.assertAlmostEqual(min_speed, 0.1)  # the partial sample's speed still counts
         self.assertAlmostEqual(saturation, (30 + 31) / (40 + 38))  # the partial one does not
         self.assertAlmostEqual(capacity, 39.0 * 60.0)
+        # no on_roundabout_start column (older runs): not measured
+        self.assertTrue(math.isnan(verify.start_saturation(macro)))
+        # by the count at each sample's start the densest two are the samples that
+        # start with 45 and 42 (exits 38 and 20), not those of the highest means
+        macro["on_roundabout_start"] = np.array([0, 6, 45, 25, 35, 40, 42, 9, 70], dtype=float)
+        self.assertAlmostEqual(verify.start_saturation(macro), (38 + 20) / (40 + 38))
 
     def test_table_and_exit_codes(self):
         make_run(self.path("good"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0])
@@ -178,7 +184,7 @@ class VerifyTest(TempDirTestCase):
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("PASS", r.stdout)
         head = r.stdout.splitlines()[0]
-        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation"):
+        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation", "sat (start)"):
             self.assertIn(col, head)
         r = run(VERIFY, self.path("good"), self.path("jam"))
         self.assertEqual(r.returncode, 1)
