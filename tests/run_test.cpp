@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -78,7 +79,7 @@ TEST(RunMacro, ShortRushHourBooksAndTrajectoriesAgree) {
   ASSERT_FALSE(m.rows.empty());
   const std::string head = "t_start,t_end,on_roundabout,exited,mean_speed,flow_vph";
   EXPECT_EQ(read_text(tmp / "run" / "macro.csv").rfind(head, 0), 0U);
-  EXPECT_EQ(m.header.size(), 11U + 12U + 12U);  // det_0..11 and max_queue_0..11
+  EXPECT_EQ(m.header.size(), 12U + 12U + 12U);  // det_0..11 and max_queue_0..11
 
   // samples tile the run: 60 s each, the last one ends with the run
   const double t_end = res.simulated_seconds;
@@ -104,20 +105,29 @@ TEST(RunMacro, ShortRushHourBooksAndTrajectoriesAgree) {
   EXPECT_GE(entered, exited);
   EXPECT_LE(entered, 40);
 
-  // on_roundabout and mean_speed of the first sample, recomputed from trajectories.csv
+  // on_roundabout and mean_speed of the first sample, and on_roundabout_start of
+  // the second (the ring count in its first step, t = 60 s), recomputed from
+  // trajectories.csv
   const Csv tr = read_csv(tmp / "run" / "trajectories.csv");
   const std::size_t ct = tr.col("t"), cx = tr.col("x"), cy = tr.col("y"), cv = tr.col("v");
   double ring_steps = 0.0, speed = 0.0;
+  std::int64_t at_60 = 0;
   for (const auto& r : tr.rows) {
-    if (std::stod(r[ct]) >= 60.0 - 1e-6) continue;
+    const double t = std::stod(r[ct]);
     const double rad = std::hypot(std::stod(r[cx]), std::stod(r[cy]));
     if (rad < sc.geometry.inner_radius || rad > sc.geometry.outer_radius) continue;
+    if (std::abs(t - 60.0) < 1e-6) ++at_60;
+    if (t >= 60.0 - 1e-6) continue;
     ring_steps += 1.0;
     speed += std::stod(r[cv]);
   }
   ASSERT_GT(ring_steps, 0.0);
   EXPECT_NEAR(std::stod(m.rows[0][m.col("on_roundabout")]), ring_steps / 600.0, 1e-3);
   EXPECT_NEAR(std::stod(m.rows[0][m.col("mean_speed")]), speed / ring_steps, 1e-3);
+  ASSERT_GE(m.rows.size(), 2U);
+  EXPECT_GT(at_60, 0);
+  EXPECT_EQ(std::stoll(m.rows[1][m.col("on_roundabout_start")]), at_60);
+  EXPECT_EQ(std::stoll(m.rows[0][m.col("on_roundabout_start")]), 0);  // nobody on the ring at t = 0
 
   // how it ended, in summary.json
   const auto& d = res.summary.at("drain");
