@@ -853,6 +853,40 @@ TEST(Creep, TouchesAThirdVehicleOnlyWhenItsFirstStepsMeetIt) {
                     std::vector<Body>{{{vp.length + 0.3, 0.0}, 0.0, vp.length, vp.width}}));
 }
 
+// D20/D38: the creep of a released vehicle, choose_creep
+TEST(Creep, ChoosesAPathThatKeepsClearOfItsHolder) {
+  const VehicleParams vp;
+  const double dt = 0.1, dmax = deg2rad(vp.delta_max_deg);
+  const std::vector<double> tries{0.0, -dmax, dmax};
+  const auto road = [](const Body&) { return true; };
+  const VehicleState s{0.0, 0.0, 0.0, 0.0};
+  // holder 1 mm to the left, side by side: only the last rung (0) of the ladder
+  // holds now; straight on keeps the gap, so the decided steering is taken
+  const Body beside{{0.0, vp.width + 0.001}, 0.0, vp.length, vp.width};
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, beside, {}, road, vp, dt, 2.0, 1.5, 0.2), 0);
+  // holder 1 m ahead: the creep (0.6 m/s^2 for 1.5 s, 0.68 m) keeps 0.2 m from it
+  const Body far_ahead{{vp.length + 1.0, 0.0}, 0.0, vp.length, vp.width};
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, far_ahead, {}, road, vp, dt, 2.0, 1.5, 0.2), 0);
+  // holder 0.4 m ahead and 1.4 m to the left: straight on and full lock to the left
+  // reach it, full lock to the right turns away from it
+  const Body ahead{{vp.length + 0.4, 1.4}, 0.0, vp.length, vp.width};
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, ahead, {}, road, vp, dt, 2.0, 1.5, 0.2), 1);
+  // ... unless that leaves the road, or touches a third vehicle 0.6 mm beside the
+  // front on the right: no creep
+  const auto no_right = [](const Body& b) { return b.theta > -0.05; };  // a wall on the right
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, ahead, {}, no_right, vp, dt, 2.0, 1.5, 0.2), -1);
+  const std::vector<Body> third{{{1.0, -(vp.width + 0.0006)}, 0.0, vp.length, vp.width}};
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, ahead, third, road, vp, dt, 2.0, 1.5, 0.2), -1);
+  // a creep the safety law lets accelerate by less than kMinCreepAccel does not move:
+  // none (the next vehicle of the cycle is tried)
+  EXPECT_EQ(choose_creep(s, 0.0, tries, beside, {}, road, vp, dt, 2.0, 1.5, 0.2), -1);
+  EXPECT_EQ(choose_creep(s, 0.5 * kMinCreepAccel, tries, beside, {}, road, vp, dt, 2.0, 1.5, 0.2),
+            -1);
+  // overlapping its holder already: no rung holds
+  const Body overlapping{{1.0, 0.5}, 0.0, vp.length, vp.width};
+  EXPECT_EQ(choose_creep(s, vp.F_max, tries, overlapping, {}, road, vp, dt, 2.0, 1.5, 0.2), -1);
+}
+
 TEST(SafetyLimit, NoObstaclesNoLimit) {
   const SafetyResult r = limit(straight_obs(0, {0.0, 0.0}, 0.0, 12.0), {}, false);
   EXPECT_EQ(r.kind, ConflictKind::None);

@@ -300,6 +300,24 @@ TEST(SimulationExitArc, NarrowExitsAreReachedCloserToTheirAxis) {
   EXPECT_LT(sum_with, 0.8 * sum_without);
 }
 
+TEST(SimulationPhases, ALeaverTurnedBackOntoTheRingIsHandedBack) {
+  // D38: at the Hoche mouth (57.1 deg), R_out = 84 m
+  const ScenarioDef sc = etoile();
+  const Model m(sc);
+  const Roundabout& g = m.geometry;
+  const double sigma = sc.params.vehicle.length;
+  const Branch& b = g.branch(2);
+  const Vec2 mouth = 83.0 * b.a - 2.0 * b.n;
+  // leaving along the axis, front in the branch: not back
+  EXPECT_FALSE(back_on_ring(g, mouth, mouth + sigma * b.a));
+  // swerved round at the mouth, heading back into the ring: both axles inside
+  EXPECT_TRUE(back_on_ring(g, mouth, mouth - sigma * b.a));
+  // turned across the mouth with the front still outside: not yet
+  EXPECT_FALSE(back_on_ring(g, mouth, 85.0 * b.a));
+  // well out in the branch, even pointing back: its rear axle is outside
+  EXPECT_FALSE(back_on_ring(g, 90.0 * b.a, 90.0 * b.a - sigma * b.a));
+}
+
 TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {
   // decisions.md D37: Wagram -> Mac-Mahon (3 -> 4) and Kleber -> Iena (9 -> 10)
   // released near the median, in the middle and near the edge of their entry half

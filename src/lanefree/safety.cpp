@@ -342,6 +342,32 @@ bool creep_touches(const VehicleState& s0, Control first, const VehicleParams& v
   return false;
 }
 
+int choose_creep(const VehicleState& s0, double F, std::span<const double> tries,
+                 const Body& holder, std::span<const Body> thirds,
+                 const std::function<bool(const Body&)>& on_road, const VehicleParams& vp,
+                 double dt, double creep_speed, double horizon, double clearance) {
+  if (!(F >= kMinCreepAccel)) return -1;
+  const Body now{{s0.x, s0.y}, s0.theta, vp.length, vp.width};
+  const int count = static_cast<int>(tries.size());
+  for (double share : {1.0, 0.5, 0.25, 0.1, 0.05, 0.02, 0.01, 0.0}) {
+    const Body grown = grown_body(holder, share * clearance);
+    if (bodies_overlap(now, grown)) continue;
+    for (int k = 0; k < count; ++k) {
+      const double delta = tries[static_cast<size_t>(k)];
+      VehicleState s = s0;
+      bool clear = true;
+      for (double tt = 0.0; tt < horizon && clear; tt += dt) {
+        s = step_exact(s, {std::min(F, (creep_speed - s.v) / dt), delta}, vp.length, dt, nullptr);
+        const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
+        if (bodies_overlap(body, grown)) clear = false;
+        if (k > 0 && !on_road(body)) clear = false;
+      }
+      if (clear && !creep_touches(s0, {F, delta}, vp, dt, thirds)) return k;
+    }
+  }
+  return -1;
+}
+
 std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const Control> commands,
                                        std::span<const double> wheels, const SpatialGrid& grid,

@@ -76,6 +76,22 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
 bool creep_touches(const VehicleState& s, Control first, const VehicleParams& vp, double dt,
                    std::span<const Body> others);
 
+// The creep of a vehicle released from its holder (decisions.md D20): the index of
+// the first of `tries` (steering angles) whose path from `s`, at F (capped so that
+// the speed stays under creep_speed) for `horizon` s, keeps clear of `holder` by a
+// clearance, the largest of the ladder clearance x {1, 1/2, 1/4, 1/10, 1/20, 1/50,
+// 1/100, 0} that the two have now; every try but the first must keep the body
+// `on_road`, and none may touch one of `thirds` in its first step braked to rest
+// (creep_touches). -1 when none does, or when F < kMinCreepAccel: such a creep
+// does not move (a vehicle standing D_s behind a second holder has F = 0), and the
+// next vehicle of its cycle is to be tried instead (D38). The last rung, 0, lets
+// two bodies that already stand within a millimetre move apart (D38).
+constexpr double kMinCreepAccel = 0.1;  // m/s^2
+int choose_creep(const VehicleState& s, double F, std::span<const double> tries, const Body& holder,
+                 std::span<const Body> thirds, const std::function<bool(const Body&)>& on_road,
+                 const VehicleParams& vp, double dt, double creep_speed, double horizon,
+                 double clearance);
+
 // Braking-path guard (decisions.md D36), the stop-in-time form of the contact
 // guard. A vehicle's braking path is the one it follows braking at F_min with
 // its wheels held where they are (`wheels`, last step's steering) until it

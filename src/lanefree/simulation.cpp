@@ -568,6 +568,10 @@ void Simulation::release() {
   }
 }
 
+bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {
+  return norm(p) < g.outer_radius() && norm(pf) < g.outer_radius();
+}
+
 void Simulation::update_phases() {
   const Model& m = *model_;
   const Roundabout& g = m.geometry;
@@ -607,6 +611,12 @@ void Simulation::update_phases() {
         ph = remaining <= c.phi_b ? Phase::RingExiting : Phase::Rotating;
     }
     if (ph == Phase::Rotating && remaining <= c.phi_b) ph = Phase::RingExiting;
+    // branch -> ring hand-back (D38): the exit-branch controller and bounds would
+    // aim a vehicle that has turned back onto the ring at the axis from behind
+    if (ph == Phase::ExitBranch && back_on_ring(g, p, pf)) {
+      ph = Phase::RingExiting;
+      state_.leaving_by[i] = -1;
+    }
     // ring -> branch hand-over when the front axle leaves the ring into a branch strip
     if (ph != Phase::EntryBranch && ph != Phase::ExitBranch && norm(pf) > R) {
       const int b = g.branch_at(pf);
@@ -902,8 +912,6 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
     // the NLFC's own F still feels b's potential at contact range: the creep
     // accelerates as far as the safety law for the other obstacles lets it
     d.F = std::min({vp.F_max, d.F_bound, (kCreep - state_.v[a]) / dt});
-    if (d.F <= 0.0) return false;
-    const Body now_a{{state_.x[a], state_.y[a]}, state_.theta[a], vp.length, vp.width};
     const Body now_b{{state_.x[b], state_.y[b]}, state_.theta[b], vp.length, vp.width};
     // the decided steering first, then a creep at full lock to the right or to
     // the left (turning out of the other's way), which must keep the body on the
@@ -922,28 +930,9 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std
         thirds.push_back({{state_.x[j], state_.y[j]}, state_.theta[j], vp.length, vp.width});
     }
     const VehicleState s_a{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
-    auto clear_of_third = [&](double delta) {
-      return !creep_touches(s_a, {d.F, delta}, vp, dt, thirds);
-    };
-    int chosen = -1;
-    for (double c : {kClear, 0.5 * kClear, 0.25 * kClear, 0.1 * kClear, 0.05 * kClear,
-                     0.02 * kClear, 0.01 * kClear}) {
-      const Body grown = grown_body(now_b, c);
-      if (bodies_overlap(now_a, grown)) continue;
-      for (int k = 0; k < 3 && chosen < 0; ++k) {
-        VehicleState s{state_.x[a], state_.y[a], state_.theta[a], state_.v[a]};
-        bool clear = true;
-        for (double tt = 0.0; tt < kHorizon && clear; tt += dt) {
-          const double F = std::min(d.F, (kCreep - s.v) / dt);
-          s = step_exact(s, {F, tries[k]}, vp.length, dt, nullptr);
-          const Body body{{s.x, s.y}, s.theta, vp.length, vp.width};
-          if (bodies_overlap(body, grown)) clear = false;
-          if (k > 0 && !m.geometry.body_on_road(body)) clear = false;
-        }
-        if (clear && clear_of_third(tries[k])) chosen = k;
-      }
-      if (chosen >= 0) break;
-    }
+    const auto on_road = [&](const Body& body) { return m.geometry.body_on_road(body); };
+    const int chosen =
+        choose_creep(s_a, d.F, tries, now_b, thirds, on_road, vp, dt, kCreep, kHorizon, kClear);
     if (chosen < 0) return false;
     d.delta = tries[chosen];
     newF[a] = d.F;

@@ -153,6 +153,11 @@ struct Row {
 std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
                                        double slow);
 
+// D38: a vehicle in the exit-branch phase with both axles (reference point p and
+// front axle pf) inside the outer circle has turned back onto the ring (e.g. swerved
+// round by the braking-path guard at a mouth): it is handed back to the ring.
+bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf);
+
 // Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
 // slower traffic straight ahead of it, and never above what stops it 1 m behind
