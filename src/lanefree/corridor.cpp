@@ -79,7 +79,6 @@ ConstraintGroup either(Constraint a, Constraint b, bool hard) {
 constexpr double kLoopRoom = 3.0;
 
 // is there any branch strictly between origin and destination (counter-clockwise)?
-
 bool is_next_branch(const Roundabout& g, int o, int d) {
   if (o == d) return false;
   const double span = wrap_2pi(g.branch(d).angle - g.branch(o).angle);
