@@ -80,21 +80,35 @@ def quarter_mean(values):
     return sum(values[:k]) / k
 
 
+def full_samples(macro):
+    """indices of the samples of full length (a shorter last one is left out)."""
+    length = macro["t_end"] - macro["t_start"]
+    return [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
+
+
+def saturation_by(macro, full, column):
+    """mean exits of the densest quarter of the `full` samples by `column` over the
+    mean exits of the best quarter; nan when there is none."""
+    if not full:
+        return math.nan
+    exits = [float(macro["exited"][i]) for i in full]
+    ring = [float(macro[column][i]) for i in full]
+    best = quarter_mean(exits)
+    k = max(1, math.ceil(len(full) / 4))
+    densest = sorted(range(len(full)), key=lambda i: (-ring[i], i))[:k]
+    return sum(exits[i] for i in densest) / k / best if best > 0 else math.nan
+
+
 def measures(macro):
     """min ring speed, saturation and capacity (veh/h) from the columns of macro.csv."""
     speeds = [v for v in macro["mean_speed"] if not math.isnan(v)]
     min_speed = min(speeds) if speeds else math.nan
-    length = macro["t_end"] - macro["t_start"]
-    full = [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
+    full = full_samples(macro)
     if not full:
         return min_speed, math.nan, math.nan
-    exits = [float(macro["exited"][i]) for i in full]
-    ring = [float(macro["on_roundabout"][i]) for i in full]
-    best = quarter_mean(exits)
-    k = max(1, math.ceil(len(full) / 4))
-    densest = sorted(range(len(full)), key=lambda i: (-ring[i], i))[:k]
-    dense = sum(exits[i] for i in densest) / k
-    saturation = dense / best if best > 0 else math.nan
+    best = quarter_mean([float(macro["exited"][i]) for i in full])
+    saturation = saturation_by(macro, full, "on_roundabout")
+    length = macro["t_end"] - macro["t_start"]
     capacity = best * 3600.0 / float(length[full[0]])
     return min_speed, saturation, capacity
 
@@ -104,16 +118,7 @@ def start_saturation(macro):
     (on_roundabout_start); nan when the column is missing or no sample is full."""
     if "on_roundabout_start" not in macro:
         return math.nan
-    length = macro["t_end"] - macro["t_start"]
-    full = [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
-    if not full:
-        return math.nan
-    exits = [float(macro["exited"][i]) for i in full]
-    start = [float(macro["on_roundabout_start"][i]) for i in full]
-    best = quarter_mean(exits)
-    k = max(1, math.ceil(len(full) / 4))
-    densest = sorted(range(len(full)), key=lambda i: (-start[i], i))[:k]
-    return sum(exits[i] for i in densest) / k / best if best > 0 else math.nan
+    return saturation_by(macro, full_samples(macro), "on_roundabout_start")
 
 
 def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):

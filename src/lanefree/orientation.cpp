@@ -54,12 +54,21 @@ double exit_arc_heading(Vec2 p, Vec2 m, double theta_axis) {
   return wrap_pi(2.0 * std::atan2(c.y, c.x) - theta_axis);
 }
 
-double exit_arc_radius(Vec2 p, Vec2 m, double theta_axis) {
-  // centre on the normal through m: |p - m|^2 = 2 k (p - m).n
+namespace {
+// the circle through p that touches the axis-parallel line at m has its centre at
+// m + k n on the normal n through m: |p - m|^2 = 2 k (p - m).n. Signed k, or 0 when
+// p lies on that line (an infinite circle)
+double exit_circle_offset(Vec2 p, Vec2 m, double theta_axis) {
   const Vec2 d = p - m;
-  const double side = std::abs(dot(d, perp(unit(theta_axis))));
-  if (side < 1e-12) return 1e12;
+  const double side = dot(d, perp(unit(theta_axis)));
+  if (std::abs(side) < 1e-12) return 0.0;
   return dot(d, d) / (2.0 * side);
+}
+}  // namespace
+
+double exit_arc_radius(Vec2 p, Vec2 m, double theta_axis) {
+  const double k = exit_circle_offset(p, m, theta_axis);
+  return k == 0.0 ? 1e12 : std::abs(k);
 }
 
 ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
@@ -91,14 +100,10 @@ ExitLoopSample exit_loop_sample(Vec2 p, const ExitApproach& ea) {
 }
 
 double exit_loop_inner_radius(Vec2 p, Vec2 m, double theta_axis) {
-  // centre c = m + k n on the normal through m, |p - m|^2 = 2 k (p - m).n; the
-  // circle's nearest point to the origin lies |c| - |k| from it
-  const Vec2 nrm = perp(unit(theta_axis));
-  const Vec2 d = p - m;
-  const double side = dot(d, nrm);
-  if (std::abs(side) < 1e-12) return norm(m);
-  const double k = dot(d, d) / (2.0 * side);
-  return std::max(0.0, norm(m + k * nrm) - std::abs(k));
+  // the circle's nearest point to the origin lies |c| - |k| from it, c = m + k n
+  const double k = exit_circle_offset(p, m, theta_axis);
+  if (k == 0.0) return norm(m);
+  return std::max(0.0, norm(m + k * perp(unit(theta_axis))) - std::abs(k));
 }
 
 }  // namespace lanefree
