@@ -496,10 +496,10 @@ TEST_F(ReplayErrors, RowsOutOfTimeOrder) {
 }
 
 TEST_F(ReplayErrors, BadTripsAndGeometry) {
-  replace_line("trips.csv", 3, "1,0,12,0.000,,,,,,,,,,");
+  replace_line("trips.csv", 3, "1,0,12,0.000,,,,,,,,,,,");
   EXPECT_TRUE(contains(
       error_of(), "trips.csv:3: column 'destination': expected an integer in [0, 11], got \"12\""));
-  replace_line("trips.csv", 3, "5,0,1,0.000,,,,,,,,,,");
+  replace_line("trips.csv", 3, "5,0,1,0.000,,,,,,,,,,,");
   EXPECT_TRUE(contains(error_of(), "trips.csv:3: column 'id': expected 1 (trips in id order)"));
 
   const std::string geometry = read_text(run_dir_ / "geometry.json");

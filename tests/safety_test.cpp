@@ -171,6 +171,17 @@ SafetyResult limit(const MotionObs& ego, const std::vector<MotionObs>& obs, bool
   return safety_limit(ego, obs, SafetyParams{}, VehicleParams{}, ring, kOuter, rotating_priority);
 }
 
+// the same with a leader's D_o from the ego's front (D42 off): the band's geometry alone
+SafetyResult limit_front(const MotionObs& ego, const std::vector<MotionObs>& obs, bool ring) {
+  SafetyParams sp;
+  sp.leader_from_rear_axle = false;
+  return safety_limit(ego, obs, sp, VehicleParams{}, ring, kOuter, true);
+}
+
+// D42: the gap from the ego's front at which a leader is held, D_s less the ego's
+// length (D_s between the ego's rear axle and the leader's nearest part)
+double leader_gap() { return SafetyParams{}.D_s - VehicleParams{}.length; }
+
 // ---------------------------------------------------------------- D34 spirals
 
 TEST(SafetyRingCross, CircleAndSpiralMeetWhereTheSpiralReachesTheRadius) {
@@ -315,8 +326,8 @@ std::string describe(const StopRun& r) {
   return o.str();
 }
 
-TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDs) {
-  const SafetyParams sp;
+TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDsFromTheRearAxle) {
+  const double gap = leader_gap();  // 2.8 m
   // obstacle's rear edge 100 m ahead of the ego's front
   const MotionObs obstacle = straight_obs(7, {4.2 + 100.0, 0.0}, 0.0, 0.0);
   {
@@ -325,28 +336,29 @@ TEST(SafetyLimit, StoppedLeaderOnStraightLineIsReachedAtDs) {
     EXPECT_EQ(r.kind, ConflictKind::Leader);
     EXPECT_EQ(r.obstacle, 7);
     EXPECT_NEAR(r.D_o, 100.0, 1e-9);
-    EXPECT_NEAR(r.F_s, 20.0 * (100.0 - 7.0) - 9.0 * 12.0, 1e-9);  // (38) with K_s = [20, 9]
+    // (38) with K_s = [20, 9] and D_o from the rear axle, 100 + 4.2 m
+    EXPECT_NEAR(r.F_s, 20.0 * (100.0 + 4.2 - 7.0) - 9.0 * 12.0, 1e-9);
     // closer: the stopping term -v^2 / (2 (D_o - D_s)) takes over once it is below F_min / 2
     const MotionObs near = straight_obs(0, {104.2 - 4.2 - 20.0, 0.0}, 0.0, 12.0);  // D_o = 20
     const SafetyResult rn = limit(near, {obstacle}, false);
     EXPECT_NEAR(rn.D_o, 20.0, 1e-9);
-    EXPECT_NEAR(rn.F_s, -144.0 / (2.0 * 13.0), 1e-9);
+    EXPECT_NEAR(rn.F_s, -144.0 / (2.0 * (20.0 - gap)), 1e-9);
     EXPECT_LT(rn.F_s, 0.0);
   }
   const StopRun run = stop_before(obstacle, {0.0, 0.0, 0.0, 12.0}, false, 60.0);
   SCOPED_TRACE(describe(run));
   EXPECT_LT(run.min_F_s, 0.0);
-  // the approach itself: the first stop is at D_s
-  EXPECT_GE(run.first_stop_gap, sp.D_s - 0.05);
-  EXPECT_LE(run.first_stop_gap, sp.D_s + 0.5);
-  EXPECT_GE(run.final_gap, sp.D_s - 0.05);
-  EXPECT_GE(run.min_gap, sp.D_s - 0.05);
-  EXPECT_LE(run.final_gap, sp.D_s + 0.5) << "stops near D_s, not far away";
+  // the approach itself: the first stop is at D_s from the rear axle
+  EXPECT_GE(run.first_stop_gap, gap - 0.05);
+  EXPECT_LE(run.first_stop_gap, gap + 0.5);
+  EXPECT_GE(run.final_gap, gap - 0.05);
+  EXPECT_GE(run.min_gap, gap - 0.05);
+  EXPECT_LE(run.final_gap, gap + 0.5) << "stops near D_s - sigma, not far away";
   EXPECT_LT(run.final_v, 1e-6) << "at rest";
 }
 
-TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDs) {
-  const SafetyParams sp;
+TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDsFromTheRearAxle) {
+  const double gap = leader_gap();
   const double r = 70.0;
   // obstacle's rear axle on the same circle, 104.2 m of arc ahead of the ego's rear axle
   const MotionObs obstacle = circular_obs(7, r, 104.2 / r, 0.0);
@@ -354,23 +366,27 @@ TEST(SafetyLimit, StoppedLeaderOnCircleIsReachedAtDs) {
   SCOPED_TRACE(describe(run));
   EXPECT_LT(run.min_F_s, 0.0);
   EXPECT_GE(run.min_gap, 0.0) << "never touches it";
-  EXPECT_GE(run.final_gap, sp.D_s - 0.05);
-  EXPECT_GE(run.min_gap, sp.D_s - 0.05);
-  EXPECT_LE(run.final_gap, sp.D_s + 0.5);
+  EXPECT_GE(run.final_gap, gap - 0.05);
+  EXPECT_GE(run.min_gap, gap - 0.05);
+  EXPECT_LE(run.final_gap, gap + 0.5);
   EXPECT_LT(run.final_v, 1e-6) << "at rest";
 }
 
-// an ego standing D_s behind a stopped leader must still be held (F_s <= 0), not
-// released: the vicinity is never shorter than D_s + 2 sigma + 2 m
+// an ego standing at its safety distance behind a stopped leader must still be
+// held (F_s <= 0), not released: the vicinity is never shorter than D_s + 2 sigma
+// + 2 m. Both readings of D_o: from the rear axle (rear axles D_s = 7 m apart) and
+// from the front (11.2 m apart)
 TEST(SafetyLimit, StandingEgoAtSafetyDistanceIsHeld) {
   const SafetyParams sp;
   for (bool ring : {false, true}) {
     SCOPED_TRACE(ring ? "ring thresholds" : "straight thresholds");
     const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 0.0);
-    const MotionObs leader = straight_obs(1, {4.2 + sp.D_s, 0.0}, 0.0, 0.0);  // rear axles 11.2 m apart
-    const SafetyResult r = limit(ego, {leader}, ring);
+    const SafetyResult r = limit(ego, {straight_obs(1, {sp.D_s, 0.0}, 0.0, 0.0)}, ring);
     EXPECT_EQ(r.kind, ConflictKind::Leader);
     EXPECT_LE(r.F_s, 1e-9);
+    const SafetyResult f = limit_front(ego, {straight_obs(1, {4.2 + sp.D_s, 0.0}, 0.0, 0.0)}, ring);
+    EXPECT_EQ(f.kind, ConflictKind::Leader);
+    EXPECT_LE(f.F_s, 1e-9);
   }
 }
 
@@ -406,7 +422,7 @@ TEST(SafetyLimit, LeaderAtTheEgosSpeedDoesNotBrakeHard) {
   EXPECT_EQ(r.kind, ConflictKind::Leader);
   EXPECT_NEAR(r.D_o, 30.0, 1e-9);
   EXPECT_GT(r.F_s, -0.5);
-  EXPECT_NEAR(r.F_s, 20.0 * (30.0 - 7.0) - 9.0 * 12.0, 1e-9);
+  EXPECT_NEAR(r.F_s, 20.0 * (30.0 + 4.2 - 7.0) - 9.0 * 12.0, 1e-9);  // D_o from the rear axle
   // the same on the ring: a circular leader 30 m of arc ahead at the same speed
   const MotionObs ego_c = circular_obs(0, 65.0, 0.0, 12.0);
   const MotionObs leader_c = circular_obs(1, 65.0, (30.0 + 4.2) / 65.0, 12.0);
@@ -424,9 +440,15 @@ TEST(SafetyLimit, LeaderSafetyDistanceIsSetApartFromTheCrossPointOne) {
   const SafetyResult paper =
       safety_limit(ego, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
   ASSERT_EQ(paper.kind, ConflictKind::Leader);
-  // 0 means D_s: stopping in the 3 m left before 7 m needs more than F_min
-  EXPECT_NEAR(paper.F_s, -25.0 / (2.0 * 3.0), 1e-9);
-  sp.D_s_leader = 3.0;
+  // 0 means (38) with D_o from the rear axle (D42): 14.2 m, 7.2 m beyond D_s
+  EXPECT_NEAR(paper.F_s, 20.0 * (10.0 + 4.2 - 7.0) - 9.0 * 5.0, 1e-9);
+  // from the front, D_s: stopping in the 3 m left before 7 m needs more than F_min
+  sp.leader_from_rear_axle = false;
+  const SafetyResult front =
+      safety_limit(ego, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
+  EXPECT_NEAR(front.F_s, -25.0 / (2.0 * 3.0), 1e-9);
+  sp.leader_from_rear_axle = true;
+  sp.D_s_leader = 3.0;  // set, it counts from the front whatever leader_from_rear_axle
   const SafetyResult closer =
       safety_limit(ego, std::vector<MotionObs>{leader}, sp, vp, false, kOuter, true);
   ASSERT_EQ(closer.kind, ConflictKind::Leader);
@@ -573,7 +595,7 @@ TEST(SafetyBand, BodyReachingIntoTheBandIsALeaderAtItsNearestPoint) {
   const MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 10.0);
   const MotionObs across =
       straight_obs(1, {20.0, 4.6}, -0.5 * kPi, 0.0);  // body from y = 4.6 down to 0.4
-  const SafetyResult r = limit(ego, {across}, false);
+  const SafetyResult r = limit_front(ego, {across}, false);
   EXPECT_EQ(r.kind, ConflictKind::Leader);
   EXPECT_EQ(r.obstacle, 1);
   EXPECT_NEAR(r.D_o, 20.0 - 0.85 - 4.2,
@@ -596,6 +618,32 @@ TEST(SafetyBand, OncomingBodyCountsOnlyInsideTheEgosOwnWidth) {
   // 1.4 m to the side it overlaps the ego's width: a standing target
   const SafetyResult r = limit(ego, {straight_obs(1, {30.0, 1.4}, kPi, 5.0)}, false);
   EXPECT_EQ(r.kind, ConflictKind::Leader);
+}
+
+// D40: a leaver at a mouth (axis along +x, exit half y < 0), its heading 19 deg
+// off the axis towards the median, and an entering vehicle in the entry half
+// 2.2 m beyond the median: along the heading the band reaches it, along the axis
+// (where the leaver is taken) it does not. A leader ahead is still found along
+// the heading, and the band runs along the heading for vehicles not leaving
+TEST(SafetyBand, ALeaverLooksForOncomingBodiesAlongItsExitAxis) {
+  MotionObs ego = straight_obs(0, {85.0, -2.0}, deg2rad(19.0), 3.0);
+  ego.theta_d = 0.0;
+  ego.leaving = true;
+  const MotionObs entering = straight_obs(1, {95.0, 2.2}, kPi, 0.1, true);
+  EXPECT_EQ(limit(ego, {entering}, false).kind, ConflictKind::None);
+  SafetyParams heading;
+  heading.leaver_axis_band = false;
+  const SafetyResult old = safety_limit(ego, std::vector<MotionObs>{entering}, heading,
+                                        VehicleParams{}, false, kOuter, true);
+  EXPECT_EQ(old.kind, ConflictKind::Leader);
+  EXPECT_EQ(old.obstacle, 1);
+  MotionObs not_leaving = ego;
+  not_leaving.leaving = false;
+  EXPECT_EQ(limit(not_leaving, {entering}, false).kind, ConflictKind::Leader);
+  // a body heading the leaver's way on its heading is a leader as before
+  const MotionObs ahead =
+      straight_obs(2, ego.front + 6.0 * unit(deg2rad(19.0)), deg2rad(19.0), 0.0);
+  EXPECT_EQ(limit(ego, {ahead}, false).kind, ConflictKind::Leader);
 }
 
 TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
@@ -829,6 +877,35 @@ TEST(BrakingPathGuard, TwoFlaggedVehiclesChooseAgainstEachOther) {
   EXPECT_DOUBLE_EQ(g.steer[1], deg2rad(-4.0));
   EXPECT_DOUBLE_EQ(g.steer[0], 0.0) << "no swerve at full lock";
   EXPECT_TRUE(braking_paths_clear(s, g.steer, 10));
+}
+
+// D41: released side by side at the Champs-Elysees branch end (rush seed 10), both
+// braking at 10.4 m/s, 0.9 m apart. The left one (A) is 0.5 m from the road edge
+// (y = 13.92 m) heading 6 deg towards it: its braking paths straight and with its
+// command or wheels leave the road by 0.6-1.9 m further on, full lock right by
+// 7 m; full lock left, the only one on the road, swings its front into B at once.
+// It brakes straight instead (the shallowest path that does not meet B at once):
+// the next steps are clear, and it plans again at each
+TEST(BrakingPathGuard, AnExcursionIsPreferredToAContactAtOnce) {
+  const VehicleParams vp;
+  const double dmax = deg2rad(vp.delta_max_deg);
+  const std::vector<VehicleState> s{{144.531970, 11.755445, 3.0333478, 10.4},
+                                    {144.524528, 9.176000, 3.0644399, 10.4}};
+  const auto depth = [&](const Body& b) {
+    Vec2 c[4];
+    body_corners(b, c);
+    double d = 0.0;
+    for (const Vec2& p : c) d = std::max(d, p.y - 13.92);
+    return d;
+  };
+  const std::vector<Control> u{{vp.F_min, -0.006}, {vp.F_min, -0.0569881}};
+  const BrakingGuard g = braking_guard(s, u, {-0.0383787, -0.0684349}, depth, 0.05);
+  ASSERT_EQ(g.hit[0], 1);
+  EXPECT_NE(g.steer[0], dmax) << "no swerve into the other";
+  EXPECT_DOUBLE_EQ(g.steer[0], 0.0);
+  EXPECT_TRUE(braking_paths_clear(s, g.steer, 5));
+  // the swerve it took before: contact within two steps
+  EXPECT_FALSE(braking_paths_clear(s, {dmax, g.steer[1]}, 2));
 }
 
 // D20: a creep must not touch a third vehicle (the guard would stop it at every

@@ -318,6 +318,82 @@ TEST(SimulationPhases, ALeaverTurnedBackOntoTheRingIsHandedBack) {
   EXPECT_FALSE(back_on_ring(g, 90.0 * b.a, 90.0 * b.a - sigma * b.a));
 }
 
+}  // namespace
+
+// write access to the state, to put a vehicle past its exit
+class SimulationProbe {
+ public:
+  static WorldState& state(Simulation& s) { return s.state_; }
+};
+
+namespace {
+
+TEST(SimulationMissedExit, PastTheAxisOfItsDestinationIsMissed) {
+  const ScenarioDef sc = etoile();
+  const Model m(sc);
+  const Corridor& c = m.corridor(0, 6);
+  EXPECT_FALSE(missed_exit(c, c.exit_total));
+  EXPECT_FALSE(missed_exit(c, c.total));
+  EXPECT_TRUE(missed_exit(c, c.total + 1e-6));
+  // lapping: the whole ring is the corridor, the entry branch no longer is
+  const Roundabout& g = m.geometry;
+  const Vec2 far_side =
+      0.5 * (g.inner_radius() + g.outer_radius()) * unit(g.branch(0).angle + kPi * 1.5);
+  EXPECT_FALSE(c.contains(g, far_side, -0.5 * kPi));
+  EXPECT_TRUE(c.contains(g, far_side, -0.5 * kPi, true));
+  const Branch& bo = g.branch(0);
+  const Vec2 on_entry = (g.outer_radius() + 5.0) * bo.a + 3.0 * bo.n;
+  EXPECT_TRUE(c.contains(g, on_entry, 0.05));
+  EXPECT_FALSE(c.contains(g, on_entry, 0.05, true));
+}
+
+TEST(SimulationMissedExit, AVehiclePastItsExitGoesRoundAgainAndLeavesThere) {
+  // D39: a lone Champs-Elysees -> Grande-Armee vehicle (0 -> 6) is moved 45 degrees
+  // on round the centre when its rear axle is 30-40 degrees before its exit axis:
+  // it is then past its exit, goes round once more and leaves by Grande-Armee
+  ScenarioDef sc = etoile();
+  sc.params.release.random_lateral = false;
+  sc.demand.vehicles = {demand(0.0, 0, 6)};
+  Simulation sim(std::make_shared<const Model>(sc));
+  const Corridor& c = sim.model().corridor(0, 6);
+  std::vector<Row> rows;
+  bool moved = false;
+  double min_r = 1e9;
+  while (!sim.finished()) {
+    sim.step(rows);
+    WorldState& s = SimulationProbe::state(sim);
+    if (s.size() == 0) continue;
+    if (sim.trips()[0].missed_exits > 0) min_r = std::min(min_r, std::hypot(s.x[0], s.y[0]));
+    if (moved || s.phase[0] == Phase::EntryBranch) continue;
+    const double before = c.total - s.progress[0];
+    if (before > deg2rad(40.0) || before < deg2rad(30.0)) continue;
+    const double turn = deg2rad(45.0);
+    const double x = s.x[0];
+    const double y = s.y[0];
+    s.x[0] = std::cos(turn) * x - std::sin(turn) * y;
+    s.y[0] = std::sin(turn) * x + std::cos(turn) * y;
+    s.theta[0] = wrap_pi(s.theta[0] + turn);
+    s.progress[0] += turn;
+    moved = true;
+  }
+  sim.finalize();
+  ASSERT_TRUE(moved);
+  const Trip& t = sim.trips()[0];
+  const Audit& a = sim.audit();
+  std::printf("missed exit: out by %d at %.1f s after %.1f m, closest to the centre %.1f m\n",
+              t.exit_branch, t.exit_time, t.distance, min_r);
+  EXPECT_EQ(t.missed_exits, 1);
+  EXPECT_EQ(a.missed_exits, 1);
+  EXPECT_EQ(t.exit_branch, 6);
+  EXPECT_EQ(a.collision_events, 0);
+  EXPECT_EQ(a.offroad_steps, 0) << a.max_offroad_depth << " m";
+  EXPECT_EQ(a.corridor_violations, 0);
+  EXPECT_EQ(a.numerical_issues, 0);
+  // round again: more than a lap of the island, and inside the ring all the way
+  EXPECT_GT(t.distance, 2.0 * kPi * sc.geometry.inner_radius);
+  EXPECT_GT(min_r, sc.geometry.inner_radius);
+}
+
 TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {
   // decisions.md D37: Wagram -> Mac-Mahon (3 -> 4) and Kleber -> Iena (9 -> 10)
   // released near the median, in the middle and near the edge of their entry half

@@ -31,7 +31,8 @@ constexpr int kExitAuditFailed = 3;
 void print_audit(const lanefree::RunResult& r, const std::string& out_dir, bool replay) {
   const lanefree::Audit& a = r.audit;
   fmt::print("audit: {}\n", lanefree::audit_passed(a) ? "PASSED" : "FAILED");
-  fmt::print("  trips {} exited {} unfinished {} wrong exits {}\n", r.trips, r.exited, a.unfinished, a.wrong_exits);
+  fmt::print("  trips {} exited {} unfinished {} wrong exits {} missed exits {}\n", r.trips,
+             r.exited, a.unfinished, a.wrong_exits, a.missed_exits);
   fmt::print("  collisions {} (pair-steps {}), body off road {} vehicle-steps (max depth {:.3f} m)\n",
              a.collision_events, a.collision_steps, a.offroad_steps, a.max_offroad_depth);
   fmt::print("  corridor violations {}, speed range [{:.2f}, {:.2f}] m/s, numerical issues {}\n",

@@ -156,18 +156,20 @@ bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp) {
   return g.branch(branch).exit_width < cp.exit_arc_width;
 }
 
-bool Corridor::contains(const Roundabout& g, Vec2 p, double progress) const {
+bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lapping) const {
   const double R = g.outer_radius();
   const double r = norm(p);
   if (r > R) {
     const Branch& bo = g.branch(origin);
     const Branch& bd = g.branch(destination);
     const double lo = bo.lateral(p);
-    if (bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width && progress < 0.5 * kPi) return true;
+    if (!lapping && bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width && progress < 0.5 * kPi)
+      return true;
     const double ld = bd.lateral(p);
     return bd.along(p) > 0.0 && ld <= 0.0 && ld >= -bd.exit_width && progress > total - 0.5 * kPi;
   }
   if (r < g.inner_radius()) return false;
+  if (lapping) return true;  // D39: the whole ring
   if (progress < 0.0 || progress > total) return false;
   switch (kind) {
     case OdKind::Visible: return dot(p - p_origin, chord_nrm) >= 0.0;
@@ -226,7 +228,7 @@ double outside_circle_front_radius(double r, const BodyOffsets& o) {
 }
 
 BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
-                         const BodyOffsets& off) {
+                         const BodyOffsets& off, bool lapping) {
   BoundarySet set;
   const Branch& bo = g.branch(c.origin);
   const Branch& bd = g.branch(c.destination);
@@ -241,7 +243,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   const Vec2 q_out = std::sqrt(R * R - bd.exit_width * bd.exit_width) * bd.a - bd.exit_width * bd.n;
 
   const double psi = front_progress;
-  const bool near_entry = zone == Zone::EntryBranch || psi < kEntryWindow;
+  const bool near_entry = zone == Zone::EntryBranch || (!lapping && psi < kEntryWindow);
   const bool near_exit = zone == Zone::ExitBranch || psi > c.total - kEntryWindow;
 
   // right side: the road edge, united with the branch edge at each own mouth
@@ -271,9 +273,14 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     set.add(single(exit_median, true));
     return set;
   }
-  if (zone == Zone::EntryBranch || psi < kEntryWindow) set.add(single(entry_median, zone == Zone::EntryBranch));
+  if (near_entry) set.add(single(entry_median, zone == Zone::EntryBranch));
   if (zone == Zone::Ring && psi > c.total - kEntryWindow) set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
+  if (lapping) {
+    // D39: round again on the whole ring; the OD's inner boundary starts at its entry
+    if (zone == Zone::Ring) set.add(single(island, true));
+    return set;
+  }
   const double m = off.margin;
   switch (c.kind) {
     case OdKind::Visible:

@@ -87,8 +87,10 @@ struct Corridor {
   double entry_lateral_min = 0.0;
 
   // Reference point inside the corridor; `progress` is the vehicle's unwrapped
-  // counter-clockwise angle from the origin axis (needed for U-turns).
-  bool contains(const Roundabout& g, Vec2 p, double progress) const;
+  // counter-clockwise angle from the origin axis (needed for U-turns). `lapping`:
+  // going round again after a missed exit (D39), when the corridor is the whole
+  // ring and the destination's exit half.
+  bool contains(const Roundabout& g, Vec2 p, double progress, bool lapping = false) const;
   // Inner boundary on the ring as a polyline (for figures).
   std::vector<Vec2> inner_polyline(const Roundabout& g, int samples_per_rad = 40) const;
 };
@@ -105,6 +107,8 @@ bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
 // Build the constraints the boundary controllers apply to the body's front
 // point (offset so that the whole body stays inside), for a vehicle in `zone`
 // whose front point has unwrapped progress `front_progress` (rad from the origin axis).
+// `lapping` (D39): after a missed exit the OD's inner boundary and the entry mouth
+// no longer apply; the island, the outer circle and the destination mouth do.
 struct BodyOffsets {
   double line = 0.0;          // m, straight edges: w/2 + margin
   double outer = 0.0;         // m, outer circle
@@ -118,6 +122,6 @@ BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const Bou
 double outside_circle_front_radius(double r, const BodyOffsets& o);
 
 BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
-                         const BodyOffsets& off);
+                         const BodyOffsets& off, bool lapping = false);
 
 }  // namespace lanefree

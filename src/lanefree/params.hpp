@@ -175,9 +175,13 @@ struct SafetyParams {
   double w_th = 2.0;
   double D_s = 7.0;
   // m, the safety distance kept to a leader (a body in the path corridor heading
-  // the ego's way); D_s stays the one to a cross-point and to an oncoming body.
-  // 0: D_s, as in the paper (decisions.md D35)
+  // the ego's way), from the ego's front; D_s stays the one to a cross-point and
+  // to an oncoming body. 0: as `leader_from_rear_axle` says (decisions.md D35)
   double D_s_leader = 0.0;
+  // with D_s_leader 0: a leader's D_o counts from the ego's rear axle, its
+  // position in (1), as (38) prints it, so the gap from the front is D_s - length
+  // (D42); false: D_s from the front
+  bool leader_from_rear_axle = true;
   double K1 = 20.0;
   double K2 = 9.0;
   double D0_circular = 5.0;
@@ -193,6 +197,9 @@ struct SafetyParams {
   // steering so that its own braking path stays clear where it can
   bool braking_guard = true;
   double guard_road_slack = 0.05;  // m, how far off the road a clear braking path may go (D36)
+  // a vehicle in the exit-branch phase looks for oncoming bodies along its exit
+  // axis, where it is going, rather than along its heading (D40)
+  bool leaver_axis_band = true;
 };
 
 // [[demand.vehicles]]

@@ -22,7 +22,8 @@ namespace fs = std::filesystem;
 
 bool audit_passed(const Audit& a) {
   return a.collision_events == 0 && a.offroad_steps == 0 && a.corridor_violations == 0 &&
-         a.wrong_exits == 0 && a.unfinished == 0 && a.numerical_issues == 0 && a.dev_beyond_theta == 0;
+         a.wrong_exits == 0 && a.missed_exits == 0 && a.unfinished == 0 &&
+         a.numerical_issues == 0 && a.dev_beyond_theta == 0;
 }
 
 nlohmann::json audit_to_json(const Audit& a) {
@@ -36,6 +37,7 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["max_offroad_depth_m"] = a.max_offroad_depth;
   j["corridor_violation_vehicle_steps"] = a.corridor_violations;
   j["wrong_exits"] = a.wrong_exits;
+  j["missed_exits"] = a.missed_exits;
   j["unfinished_trips"] = a.unfinished;
   j["not_released_trips"] = a.not_released;
   j["max_speed_mps"] = a.max_speed;
@@ -257,13 +259,16 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   write_text(dir.path() / "macro.csv", macro_csv(macro.samples(), macro.layout().detector_angles.size(), entrances));
 
   // trips.csv
-  std::string trips = "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,corridor_violation_steps,offroad_steps,entered_time,queued,lateral\n";
+  std::string trips =
+      "id,origin,destination,release_time,exit_time,exit_branch,travel_time,distance,alpha,"
+      "corridor_violation_steps,offroad_steps,entered_time,queued,lateral,missed_exits\n";
   for (const Trip& t : sim.trips()) {
     const double tt = std::isfinite(t.exit_time) ? t.exit_time - t.release_time : NAN;
-    trips += fmt::format("{},{},{},{:.3f},{},{},{},{:.3f},{:.6f},{},{},{},{:.3f},{:.3f}\n", t.id, t.origin, t.destination, t.release_time,
-                         fmt_opt(t.exit_time), t.exit_branch >= 0 ? std::to_string(t.exit_branch) : "",
-                         fmt_opt(tt), t.distance, t.alpha, t.corridor_violations, t.offroad_steps,
-                         fmt_opt(t.entered_time), t.queued, t.lateral);
+    trips += fmt::format("{},{},{},{:.3f},{},{},{},{:.3f},{:.6f},{},{},{},{:.3f},{:.3f},{}\n", t.id,
+                         t.origin, t.destination, t.release_time, fmt_opt(t.exit_time),
+                         t.exit_branch >= 0 ? std::to_string(t.exit_branch) : "", fmt_opt(tt),
+                         t.distance, t.alpha, t.corridor_violations, t.offroad_steps,
+                         fmt_opt(t.entered_time), t.queued, t.lateral, t.missed_exits);
     res.exited += t.exit_branch >= 0;
   }
   write_text(dir.path() / "trips.csv", trips);

@@ -161,6 +161,17 @@ double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
   return d;
 }
 
+// D40: the band along the ego's desired orientation (a leaver's exit axis)
+double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
+                          double range) {
+  const Vec2 h = unit(ego.theta_d);
+  const Vec2 n = perp(h);
+  Vec2 local[4];
+  for (int k = 0; k < 4; ++k)
+    local[k] = {dot(corners[k] - ego.front, h), dot(corners[k] - ego.front, n)};
+  return band_distance(local, half_width, range);
+}
+
 }  // namespace
 
 SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
@@ -173,8 +184,11 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   const double d_th = D0 + D1 * ego.v;
   const double d_leader = std::max(d_th, sp.D_s + 2.0 * vp.length + 2.0);
   const double lateral_gate = vp.width + sp.w_th;
-  // D35: a leader's safety distance, as an offset to D_s (0 with the paper's one)
-  const double leader_extra = sp.D_s_leader > 0.0 ? sp.D_s_leader - sp.D_s : 0.0;
+  // D35: a leader's safety distance, as an offset to D_s: its own from the front,
+  // or D42's D_o from the rear axle, sigma more than the path distance from the front
+  const double leader_extra = sp.D_s_leader > 0.0        ? sp.D_s_leader - sp.D_s
+                              : sp.leader_from_rear_axle ? -vp.length
+                                                         : 0.0;
   double best = 1e18;         // the smallest D_o less (its safety distance - D_s)
   double target_speed = 0.0;  // speed of the conflict point along the ego's heading
   // an oncoming body keeps the full D_s: the shorter gap is for following (D35)
@@ -241,7 +255,9 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     // ego's own width: its path is handled as a crossing (decisions.md D15)
     const bool oncoming = std::cos(ob.theta - ego.theta) <= 0.0;
     const double half_band = oncoming ? 0.5 * vp.width + kOncomingMargin : 0.5 * lateral_gate;
-    const double d_band = path_band_distance(ego, corners, half_band, d_leader);
+    const double d_band = oncoming && ego.leaving && sp.leaver_axis_band
+                              ? axis_band_distance(ego, corners, half_band, d_leader)
+                              : path_band_distance(ego, corners, half_band, d_leader);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);
@@ -466,7 +482,9 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   // but where that meeting is at once (the next step or the one after), the one
   // that meets latest among those that leave the road by at most kFallbackDepth:
   // the vehicle plans again at the next step, and an imminent contact is worse
-  // than a brief excursion; else the wheels' (decisions.md D36)
+  // than a brief excursion; else the wheels'. Whatever was picked, if it meets
+  // another at once while some path does not, the shallowest of those is taken
+  // instead (decisions.md D36, D41)
   constexpr double kFallbackDepth = 0.3;  // m
   constexpr size_t kImminent = 1;         // path steps
   // the try whose path meets another's latest (the shallower one of a tie)
@@ -499,12 +517,16 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     int pick = -1;
     int slack_first = -1;
     Latest on_road, excursion;
+    size_t meets_at[5] = {0, 0, 0, 0, 0};  // filled for every try when none is clear
+    double depth_at[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
     for (int t = 0; t < 5 && pick < 0; ++t) {
       brake_with(i, tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
         for (const Body& b : alt) depth = std::max(depth, offroad_depth(b));
       const size_t meets = first_block(i, alt);
+      meets_at[t] = meets;
+      depth_at[t] = depth;
       const bool clear = meets == npos;
       if (clear && depth <= road_tolerance) pick = t;
       if (clear && depth <= road_slack && slack_first < 0) slack_first = t;
@@ -517,6 +539,14 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     if (pick < 0 && excursion.t >= 0 && (on_road.t < 0 || excursion.step > on_road.step))
       pick = excursion.t;
     if (pick < 0) pick = on_road.t;
+    // D41: a contact at once is worse than any excursion of a braking path that
+    // is planned again at the next step
+    if (pick < 0 || meets_at[pick] <= kImminent) {
+      int later = -1;
+      for (int t = 0; t < 5; ++t)
+        if (meets_at[t] > kImminent && (later < 0 || depth_at[t] < depth_at[later])) later = t;
+      if (later >= 0) pick = later;
+    }
     (*brake_steer)[i] = pick >= 0 ? tries[pick] : wheels[i];
     brake_with(i, (*brake_steer)[i], braking[i]);
     return true;

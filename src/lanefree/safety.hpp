@@ -23,6 +23,7 @@ struct MotionObs {
   double theta_d = 0.0;  // desired orientation (rad): the direction of a skewed motion
   bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
   bool entering = false; // still entering (entry branch or ring entering phase)
+  bool leaving = false;  // in the exit-branch phase: theta_d is the exit axis
   // in a ring phase: a skewed motion keeps its angle to the circle (a spiral, D34)
   bool on_ring = false;
   int yields_to = -1;  // id of the vehicle it gave way to at a cross-point in the last step

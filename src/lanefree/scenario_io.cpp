@@ -163,6 +163,7 @@ void safety_fields(P& p, F& f) {
   f("w_th", p.w_th);
   f("D_s", p.D_s);
   f("D_s_leader", p.D_s_leader);
+  f("leader_from_rear_axle", p.leader_from_rear_axle);
   f("K1", p.K1);
   f("K2", p.K2);
   f("D0_circular", p.D0_circular);
@@ -173,6 +174,7 @@ void safety_fields(P& p, F& f) {
   f("guard_horizon", p.guard_horizon);
   f("braking_guard", p.braking_guard);
   f("guard_road_slack", p.guard_road_slack);
+  f("leaver_axis_band", p.leaver_axis_band);
 }
 
 template <class P, class F>
@@ -742,6 +744,12 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.positive("safety.w_th", sf.w_th);
   c.positive("safety.D_s", sf.D_s);
   c.non_negative("safety.D_s_leader", sf.D_s_leader);
+  c.require(sf.D_s_leader > 0.0 || !sf.leader_from_rear_axle || sf.D_s > p.vehicle.length,
+            "safety.D_s", sf.D_s,
+            fmt::format("a number > vehicle.length ({}): with safety.leader_from_rear_axle a "
+                        "leader's gap is D_s - length (or set safety.D_s_leader)",
+                        num(p.vehicle.length)),
+            {"safety.D_s", "vehicle.length"});
   c.positive("safety.K1", sf.K1);
   c.positive("safety.K2", sf.K2);
   c.positive("safety.D0_circular", sf.D0_circular);

@@ -114,6 +114,7 @@ struct EgoContext {
   int destination;
   int leaving_by;
   double progress;
+  bool lapping;     // going round again after a missed exit (D39)
   double s_d;       // desired deviation (ring phases), rad
   double s_d_rate;  // rad/s
   double rho_sec;   // density of the sector ahead of the own entrance (entering vehicles)
@@ -184,15 +185,16 @@ const Model::ExitArc* narrow_exit_of(const Model& m, int destination) {
 
 // The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
 // a next-branch OD enters where the arc would start, so it takes none (D33; it
-// loops in instead, D37).
-const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination) {
-  if (m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
+// loops in instead, D37). A vehicle going round again after a missed exit (D39)
+// comes from far upstream: it takes the arc whatever its OD.
+const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination, bool lapping) {
+  if (!lapping && m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
   return narrow_exit_of(m, destination);
 }
 
-// The narrow exit a next-branch OD loops to (D37), or nullptr.
-const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination) {
-  if (!m.params().corridor.next_branch_loop) return nullptr;
+// The narrow exit a next-branch OD loops to (D37), or nullptr (also after a missed exit).
+const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination, bool lapping) {
+  if (lapping || !m.params().corridor.next_branch_loop) return nullptr;
   if (m.corridor(origin, destination).kind != OdKind::NextBranch) return nullptr;
   return narrow_exit_of(m, destination);
 }
@@ -200,19 +202,20 @@ const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination) 
 // The desired deviation on the ring at p: (27) towards the exit point, or for a
 // narrow exit (27) towards the start of the exit arc, then the arc (D33), or for a
 // next-branch OD to a narrow exit the exit loop (D37).
-// `remaining` is the angle left to the exit point (rad).
-double ring_deviation(const Model& m, double alpha, int origin, int destination, Vec2 p,
-                      double remaining) {
+// `remaining` is the angle left to the exit point (rad); `lapping`: going round
+// again after a missed exit (D39).
+double ring_deviation(const Model& m, double alpha, int origin, int destination, bool lapping,
+                      Vec2 p, double remaining) {
   const Roundabout& g = m.geometry;
   const double r = norm(p);
   const double phi = std::atan2(p.y, p.x);
   // D37: a next-branch OD to a narrow exit follows the circle through it that
   // reaches the mouth point along the axis, while it is upstream of the mouth
-  if (const Model::ExitArc* loop = exit_loop_of(m, origin, destination)) {
+  if (const Model::ExitArc* loop = exit_loop_of(m, origin, destination, lapping)) {
     const ExitLoopSample ls = exit_loop_sample(p, loop->approach);
     if (ls.valid) return wrap_pi(ls.heading - (phi + 0.5 * kPi));
   }
-  const Model::ExitArc* ea = exit_arc_of(m, origin, destination);
+  const Model::ExitArc* ea = exit_arc_of(m, origin, destination, lapping);
   if (ea == nullptr)
     return desired_deviation(alpha, r, phi, remaining, g.inner_radius(), g.outer_radius());
   const double circular = phi + 0.5 * kPi;
@@ -246,7 +249,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
   // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
-  const Model::ExitArc* exit_loop = exit_loop_of(m, ego.origin, ego.destination);
+  const Model::ExitArc* exit_loop = exit_loop_of(m, ego.origin, ego.destination, ego.lapping);
   const Model::ExitArc* exit_arc = ring ? narrow_exit_of(m, ego.destination) : nullptr;
   if (exit_loop != nullptr && ego.phase != Phase::ExitBranch) {
     // D37: at most sqrt(a r) on the loop of radius r, and on the entry branch at
@@ -270,7 +273,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
       const double a = P.corridor.exit_arc_accel;
       // a next-branch OD is not on the arc: it slows at a down to the speed of a
       // circle of the arc's radius at the mouth
-      const bool on_arc = exit_arc_of(m, ego.origin, ego.destination) != nullptr;
+      const bool on_arc = exit_arc_of(m, ego.origin, ego.destination, ego.lapping) != nullptr;
       const double v_arc = on_arc
                                ? std::sqrt(a * (std::min(arc.radius, 4.0 * ea.near) +
                                                 2.0 * std::max(0.0, arc.distance - ea.near)))
@@ -323,7 +326,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   // lateral boundary controllers bound the curvature
   const Vec2 pf = p + vp.length * unit(ego.obs.theta);
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
-  BoundarySet set = boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets);
+  BoundarySet set =
+      boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping);
   add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);
   double c = nl.tan_delta / vp.length;
@@ -572,6 +576,8 @@ bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {
   return norm(p) < g.outer_radius() && norm(pf) < g.outer_radius();
 }
 
+bool missed_exit(const Corridor& c, double progress) { return progress > c.total; }
+
 void Simulation::update_phases() {
   const Model& m = *model_;
   const Roundabout& g = m.geometry;
@@ -581,8 +587,9 @@ void Simulation::update_phases() {
   const double theta_rot = deg2rad(P.circular.rotating.Theta_deg);
   const double theta_in = deg2rad(P.circular.entering.Theta_deg);
   for (size_t i = 0; i < state_.size(); ++i) {
-    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+    Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& c = m.corridor(t.origin, t.destination);
+    const bool lapping = t.missed_exits > 0;
     const Vec2 p{state_.x[i], state_.y[i]};
     const Vec2 pf = p + sigma * unit(state_.theta[i]);
     const double remaining = c.exit_total - state_.progress[i];
@@ -590,9 +597,9 @@ void Simulation::update_phases() {
     const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
     // (27) is only needed where the entering phase starts or may end
     const bool entering = ph == Phase::RingEntering || (ph == Phase::EntryBranch && norm(pf) < R);
-    const double s_d =
-        entering ? ring_deviation(m, t.alpha, t.origin, t.destination, p, std::max(0.0, remaining))
-                 : 0.0;
+    const double s_d = entering ? ring_deviation(m, t.alpha, t.origin, t.destination, lapping, p,
+                                                 std::max(0.0, remaining))
+                                : 0.0;
     // branch -> ring hand-over when the front axle (the aura centre) reaches the ring
     if (ph == Phase::EntryBranch && norm(pf) < R) {
       ph = Phase::RingEntering;
@@ -616,6 +623,13 @@ void Simulation::update_phases() {
     if (ph == Phase::ExitBranch && back_on_ring(g, p, pf)) {
       ph = Phase::RingExiting;
       state_.leaving_by[i] = -1;
+    }
+    // D39: past its exit on the ring: round once more to the same exit
+    if (zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i])) {
+      state_.progress[i] -= 2.0 * kPi;
+      ++t.missed_exits;
+      ++audit_.missed_exits;
+      if (ph == Phase::RingExiting) ph = Phase::Rotating;
     }
     // ring -> branch hand-over when the front axle leaves the ring into a branch strip
     if (ph != Phase::EntryBranch && ph != Phase::ExitBranch && norm(pf) > R) {
@@ -677,7 +691,7 @@ void Simulation::audit_state() {
     const Corridor& c = m.corridor(t.origin, t.destination);
     // a vehicle leaving by a wrong branch is out of its corridor by definition
     state_.offroad[i] = depth;
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i]);
+    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.missed_exits > 0);
     if (!state_.in_corridor[i]) {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
@@ -714,6 +728,7 @@ void Simulation::control(std::vector<Row>& rows) {
     mo.theta = state_.theta[i];
     mo.v = state_.v[i];
     mo.entering = ph == Phase::EntryBranch || ph == Phase::RingEntering;
+    mo.leaving = ph == Phase::ExitBranch;
     // the state still holds last step's conflicts here
     if (state_.conflict[i] == static_cast<int>(ConflictKind::CrossPoint))
       mo.yields_to = state_.conflict_with[i];
@@ -721,15 +736,17 @@ void Simulation::control(std::vector<Row>& rows) {
     if (zone_of(ph) == Zone::Ring) {
       const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
       const double remaining = std::max(0.0, cor.exit_total - state_.progress[i]);
-      s_d[i] =
-          ring_deviation(m, t.alpha, t.origin, t.destination, p, remaining) + state_.ref_offset[i];
+      const bool lapping = t.missed_exits > 0;
+      s_d[i] = ring_deviation(m, t.alpha, t.origin, t.destination, lapping, p, remaining) +
+               state_.ref_offset[i];
       // rate of s_d along the current heading, by a finite difference over one step (D8)
       const double step_len = std::max(state_.v[i], 0.1) * dt;
       const Vec2 ahead = p + step_len * unit(state_.theta[i]);
       const double phi_a = std::atan2(ahead.y, ahead.x);
       const double rem_a = std::max(0.0, remaining - wrap_pi(phi_a - pol.phi));
       const double s_d_ahead =
-          ring_deviation(m, t.alpha, t.origin, t.destination, ahead, rem_a) + state_.ref_offset[i];
+          ring_deviation(m, t.alpha, t.origin, t.destination, lapping, ahead, rem_a) +
+          state_.ref_offset[i];
       s_d_rate[i] = wrap_pi(s_d_ahead - s_d[i]) / dt;
       mo.theta_d = pol.phi + 0.5 * kPi + s_d[i];
       mo.circular = std::abs(s_d[i]) < circ_thr;
@@ -801,6 +818,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    t.destination,
                    state_.leaving_by[i],
                    state_.progress[i],
+                   t.missed_exits > 0,
                    s_d[i],
                    s_d_rate[i],
                    rho_sec[static_cast<size_t>(t.origin)],

@@ -71,6 +71,7 @@ struct Trip {
   double distance = 0.0;  // m driven
   int corridor_violations = 0;  // steps with the reference point outside the corridor
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
+  int missed_exits = 0;         // times it passed its exit on the ring and went round again (D39)
 };
 
 // Hot, contiguous per-vehicle state of the vehicles now on the network
@@ -108,6 +109,7 @@ struct Audit {
   double max_offroad_depth = 0.0;       // m
   std::int64_t corridor_violations = 0; // vehicle-steps with the reference point outside its corridor
   std::int64_t wrong_exits = 0;
+  std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
   std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
   std::int64_t not_released = 0;
   double max_speed = 0.0;
@@ -157,6 +159,12 @@ std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int>
 // front axle pf) inside the outer circle has turned back onto the ring (e.g. swerved
 // round by the braking-path guard at a mouth): it is handed back to the ring.
 bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf);
+
+// D39: a vehicle on the ring whose reference point (the rear axle) is past its
+// destination's axis (`progress` beyond the corridor's `total`) has missed its
+// exit. It goes round once more to the same exit: its progress is taken back by
+// 2 pi, and for the rest of its trip its corridor is the whole ring.
+bool missed_exit(const Corridor& c, double progress);
 
 // Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
@@ -224,6 +232,9 @@ class Simulation {
   bool stopped_ = false;
   std::vector<NeighborObs> scratch_neighbors_;
   std::vector<int> index_of_;  // vehicle id -> index in state_ (-1: not on the network), per step
+
+  // tests put a vehicle where the controllers would not take it (D39's missed exit)
+  friend class SimulationProbe;
 };
 
 // deterministic uniform draws independent of the standard library's distributions
