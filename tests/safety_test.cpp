@@ -738,12 +738,12 @@ struct BrakingGuard {
 
 BrakingGuard braking_guard(const std::vector<VehicleState>& s, const std::vector<Control>& u,
                            const std::vector<double>& wheels,
-                           const std::function<double(const Body&)>& depth = {},
-                           double slack = 0.0) {
+                           const std::function<double(const Body&)>& depth = {}, double slack = 0.0,
+                           double lateral_accel = 0.0) {
   const GridOf grid(s);
   BrakingGuard g;
   g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth,
-                                0.05, slack, &g.steer);
+                                0.05, slack, &g.steer, lateral_accel);
   return g;
 }
 
@@ -906,6 +906,24 @@ TEST(BrakingPathGuard, AnExcursionIsPreferredToAContactAtOnce) {
   EXPECT_TRUE(braking_paths_clear(s, g.steer, 5));
   // the swerve it took before: contact within two steps
   EXPECT_FALSE(braking_paths_clear(s, {dmax, g.steer[1]}, 2));
+}
+
+// D43: at 12 m/s, 12 m behind a standing body whose centre is 0.5 m left of the
+// ego's centre line, the ego needs a swerve to the right. Full lock turns at
+// 12^2 tan(50 deg) / 4.2 = 41 m/s^2; with 8 m/s^2 the swerve is
+// atan(8 * 4.2 / 144) = 13.1 deg, and that path is clear too
+TEST(BrakingPathGuard, TheSwerveTurnsAtMostAtTheLateralAccelerationGiven) {
+  const VehicleParams vp;
+  const std::vector<VehicleState> s{{0.0, 0.0, 0.0, 12.0}, {4.2 + 12.0, 0.5, 0.0, 0.0}};
+  const std::vector<Control> u{{0.0, 0.0}, {0.0, 0.0}};
+  const BrakingGuard full = braking_guard(s, u, {0.0, 0.0});
+  ASSERT_EQ(full.hit[0], 1);
+  EXPECT_DOUBLE_EQ(full.steer[0], -deg2rad(vp.delta_max_deg));
+  const BrakingGuard limited = braking_guard(s, u, {0.0, 0.0}, {}, 0.0, 8.0);
+  ASSERT_EQ(limited.hit[0], 1);
+  EXPECT_DOUBLE_EQ(limited.steer[0], -std::atan(8.0 * vp.length / 144.0));
+  EXPECT_NEAR(rad2deg(-limited.steer[0]), 13.1, 0.05);
+  EXPECT_TRUE(braking_paths_clear(s, limited.steer));
 }
 
 // D20: a creep must not touch a third vehicle (the guard would stop it at every

@@ -200,6 +200,9 @@ struct SafetyParams {
   // a vehicle in the exit-branch phase looks for oncoming bodies along its exit
   // axis, where it is going, rather than along its heading (D40)
   bool leaver_axis_band = true;
+  // m/s^2, the braking-path guard's swerve turns at most at this lateral
+  // acceleration (about what tyres give on a dry road); 0: full lock (D43)
+  double guard_lateral_accel = 8.0;
 };
 
 // [[demand.vehicles]]

@@ -391,7 +391,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const size_t> which,
                                        const std::function<double(const Body&)>& offroad_depth,
                                        double road_tolerance, double road_slack,
-                                       std::vector<double>* brake_steer) {
+                                       std::vector<double>* brake_steer, double max_lateral_accel) {
   const size_t n = states.size();
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
@@ -511,7 +511,10 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   // true when a steering is chosen (always on the last round)
   auto steer = [&](size_t i, bool last_round) {
     gather(i);
-    const double dmax = deg2rad(vp.delta_max_deg);
+    // D43: the swerve turns at most at max_lateral_accel, v^2 tan(delta) / sigma
+    double dmax = deg2rad(vp.delta_max_deg);
+    if (max_lateral_accel > 0.0 && states[i].v > 0.0)
+      dmax = std::min(dmax, std::atan(max_lateral_accel * vp.length / (states[i].v * states[i].v)));
     const double tries[5] = {commands[i].delta, wheels[i], 0.0, -dmax, dmax};
     std::vector<Body> alt;
     int pick = -1;

@@ -113,7 +113,10 @@ int choose_creep(const VehicleState& s, double F, std::span<const double> tries,
 // waits until all others have chosen. Then: the first clear one within
 // `road_slack`; else the one on the road that meets another's path latest, or,
 // where that meeting is imminent (within 2 path steps), the one that meets
-// latest among those at most 0.3 m off the road; else the wheels'.
+// latest among those at most 0.3 m off the road; else the wheels'; and a pick
+// that meets another at once gives way to the shallowest path that does not
+// (D41). With `max_lateral_accel` > 0 "full lock" is the steering that turns at
+// that lateral acceleration at the vehicle's speed, if less than delta_max (D43).
 std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const Control> commands,
                                        std::span<const double> wheels, const SpatialGrid& grid,
@@ -121,6 +124,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const size_t> which,
                                        const std::function<double(const Body&)>& offroad_depth = {},
                                        double road_tolerance = 0.0, double road_slack = 0.0,
-                                       std::vector<double>* brake_steer = nullptr);
+                                       std::vector<double>* brake_steer = nullptr,
+                                       double max_lateral_accel = 0.0);
 
 }  // namespace lanefree

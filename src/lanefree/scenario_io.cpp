@@ -175,6 +175,7 @@ void safety_fields(P& p, F& f) {
   f("braking_guard", p.braking_guard);
   f("guard_road_slack", p.guard_road_slack);
   f("leaver_axis_band", p.leaver_axis_band);
+  f("guard_lateral_accel", p.guard_lateral_accel);
 }
 
 template <class P, class F>
@@ -759,6 +760,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
   c.non_negative("safety.guard_horizon", sf.guard_horizon);
   c.non_negative("safety.guard_road_slack", sf.guard_road_slack);
+  c.non_negative("safety.guard_lateral_accel", sf.guard_lateral_accel);
 
   c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
   c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);

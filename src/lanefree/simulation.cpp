@@ -1030,7 +1030,8 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
     const double tol = m.params().simulation.offroad_tolerance;
     const auto depth = [&](const Body& b) { return m.geometry.body_offroad_depth(b); };
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
-                                tol, m.params().safety.guard_road_slack, &brake_steer);
+                                tol, m.params().safety.guard_road_slack, &brake_steer,
+                                m.params().safety.guard_lateral_accel);
   } else {
     const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
     hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
