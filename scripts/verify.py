@@ -60,6 +60,8 @@ def read_summary(path):
             "offroad": int(audit["offroad_vehicle_steps"]),
             "trips": int(doc["trips"]),
             "exited": int(doc["exited"]),
+            # out, but by another branch than their destination (absent: none)
+            "wrong": int(audit.get("wrong_exits", 0)),
             "scenario": str(doc.get("scenario", "")),
             "seed": doc.get("seed"),
             "drain": doc.get("drain") or {},
@@ -133,7 +135,8 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
         "offroad": s["offroad"] == 0,
     }
     if not safety_only:
-        checks["exited"] = s["exited"] == s["trips"]
+        # every trip out, and each by its own destination
+        checks["exited"] = s["exited"] == s["trips"] and s["wrong"] == 0
         checks["min speed"] = not math.isnan(min_speed) and min_speed >= min_speed_target
         checks["saturation"] = not math.isnan(saturation) and saturation >= min_sat_target
     d = s["drain"]
@@ -146,7 +149,7 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
         "policy": policy + (" (safety only)" if safety_only else ""),
         "collisions": str(s["collisions"]),
         "offroad": str(s["offroad"]),
-        "exited": f"{s['exited']}/{s['trips']}",
+        "exited": f"{s['exited']}/{s['trips']}" + (f" ({s['wrong']} wrong)" if s["wrong"] else ""),
         "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
         "saturation": "-" if math.isnan(saturation) else f"{saturation:.2f}",
         "sat (start)": "-" if math.isnan(sat_start) else f"{sat_start:.2f}",
@@ -206,7 +209,7 @@ def main(argv=None):
         fail(str(e))
     print(table(rows))
     failed = [r["run"] for r in rows if not all(r["checks"].values())]
-    print(f"targets: collisions 0, offroad 0, all exited, min ring speed >= "
+    print(f"targets: collisions 0, offroad 0, all exited by their destinations, min ring speed >= "
           f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g} "
           f"(safety-only runs: collisions and offroad)")
     if failed:

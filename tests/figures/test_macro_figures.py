@@ -30,7 +30,7 @@ def macro_rows(ring, exits, speeds, length=60.0, last_length=None):
 
 
 def make_run(path, ring, exits, speeds, collisions=0, offroad=0, trips=None, exited=None,
-             entering=False, busy_t=None, last_length=None):
+             entering=False, busy_t=None, last_length=None, wrong_exits=0):
     """A run directory; with busy_t, trajectories.csv has a crowd of 3 on the ring at busy_t."""
     os.makedirs(path, exist_ok=True)
     with open(os.path.join(path, "macro.csv"), "w") as f:
@@ -40,7 +40,8 @@ def make_run(path, ring, exits, speeds, collisions=0, offroad=0, trips=None, exi
     summary = {
         "scenario": os.path.basename(path), "seed": 1, "trips": total,
         "exited": sum(exits) if exited is None else exited,
-        "audit": {"collision_events": collisions, "offroad_vehicle_steps": offroad},
+        "audit": {"collision_events": collisions, "offroad_vehicle_steps": offroad,
+                  "wrong_exits": wrong_exits},
         "drain": {"ended_by": "empty", "drain_time_s": 30.0, "last_release_s": 100.0},
         "parameters": {"policy": {"entering_priority": entering}},
     }
@@ -204,6 +205,15 @@ class VerifyTest(TempDirTestCase):
         r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0")
         self.assertIn("FAIL: exited", r.stdout)
         self.assertNotIn("min speed", r.stdout.splitlines()[2])
+        # all out, but one by a branch other than its destination: not all out at
+        # their destinations
+        make_run(self.path("wrong"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0],
+                 wrong_exits=1)
+        r = run(VERIFY, self.path("wrong"))
+        self.assertEqual(r.returncode, 1, r.stdout)
+        row = [l for l in r.stdout.splitlines() if l.startswith("wrong")][0]
+        self.assertIn("84/84 (1 wrong)", row)
+        self.assertIn("FAIL: exited", row)
 
     def test_bad_input(self):
         make_run(self.path("a"), [1], [1], [5.0])
