@@ -3,24 +3,26 @@
 
 Usage:
     /usr/bin/python3 scripts/verify.py RUN_DIR [RUN_DIR ...] [--safety-only RUN_DIR]...
-                                       [--min-ring-speed V] [--min-saturation S] [--report]
+                                       [--min-ring-speed V] [--min-saturation S]
+                                       [--min-start-saturation S] [--report]
 
 Reads summary.json and macro.csv (docs/outputs.md) of each run and prints one row
 per run:
 
     collisions   audit.collision_events                          target 0 (every run)
     offroad      audit.offroad_vehicle_steps                     target 0 (every run)
-    exited       exited / trips                                  target all
+    exited       exited / trips, none by a wrong branch          target all
     min speed    lowest sample mean_speed among the samples with a vehicle on the
                  ring (m/s)                                      target >= --min-ring-speed
     saturation   mean exits over the densest quarter of samples (most vehicles on
                  the ring) / mean exits over the best quarter (most exits); full-
                  length samples only, a quarter is ceil(n / 4)   target >= --min-saturation
     sat (start)  the same, with the densest quarter chosen by on_roundabout_start (the
-                 ring count at each sample's first step) instead of the sample mean;
-                 reported only. A sample whose exits stall holds more vehicles on
-                 average for that reason alone; its starting count does not depend on
-                 its own exits (docs/decisions.md D31). "-" for runs without the column
+                 ring count at each sample's first step) instead of the sample mean.
+                 A sample whose exits stall holds more vehicles on average for that
+                 reason alone; its starting count does not depend on its own exits
+                 (docs/decisions.md D31).          target >= --min-start-saturation
+                 "-" (and the target missed) for runs without the column
     capacity     mean exits of the best quarter, per hour (veh/h; reported only)
     ended        how the run ended: empty (+ drain time after the last release),
                  drain_limit, duration or collision (reported only)
@@ -44,6 +46,9 @@ from macro_figures import InputError, read_macro  # noqa: E402
 
 DEFAULT_MIN_RING_SPEED = 2.0  # m/s: a sample mean below this is taken as (quasi-)gridlock
 DEFAULT_MIN_SATURATION = 0.8  # exits at the highest densities keep 80 % of the best
+# the same with the densest quarter chosen by the ring count at each sample's start,
+# free of the bias of a stalled minute raising its own mean count (D31): 90 %
+DEFAULT_MIN_START_SATURATION = 0.9
 
 
 def fail(msg):
@@ -123,7 +128,8 @@ def start_saturation(macro):
     return saturation_by(macro, full_samples(macro), "on_roundabout_start")
 
 
-def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
+def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
+             min_start_target=DEFAULT_MIN_START_SATURATION):
     if not os.path.isdir(run_dir):
         raise InputError(f"{run_dir}: not a directory (expected a lanefree run directory)")
     s = read_summary(os.path.join(run_dir, "summary.json"))
@@ -139,6 +145,7 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
         checks["exited"] = s["exited"] == s["trips"] and s["wrong"] == 0
         checks["min speed"] = not math.isnan(min_speed) and min_speed >= min_speed_target
         checks["saturation"] = not math.isnan(saturation) and saturation >= min_sat_target
+        checks["sat (start)"] = not math.isnan(sat_start) and sat_start >= min_start_target
     d = s["drain"]
     ended = str(d.get("ended_by", "?"))
     if ended == "empty" and isinstance(d.get("drain_time_s"), (int, float)):
@@ -151,8 +158,9 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target):
         "offroad": str(s["offroad"]),
         "exited": f"{s['exited']}/{s['trips']}" + (f" ({s['wrong']} wrong)" if s["wrong"] else ""),
         "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
-        "saturation": "-" if math.isnan(saturation) else f"{saturation:.2f}",
-        "sat (start)": "-" if math.isnan(sat_start) else f"{sat_start:.2f}",
+        # three decimals: a 0.897 must not read as the 0.90 it misses
+        "saturation": "-" if math.isnan(saturation) else f"{saturation:.3f}",
+        "sat (start)": "-" if math.isnan(sat_start) else f"{sat_start:.3f}",
         "capacity": "-" if math.isnan(capacity) else f"{capacity:.0f}",
         "ended": ended,
         "checks": checks,
@@ -191,26 +199,32 @@ def main(argv=None):
     parser.add_argument("--min-saturation", type=float, default=DEFAULT_MIN_SATURATION,
                         help=f"lowest acceptable saturation measure (default "
                              f"{DEFAULT_MIN_SATURATION})")
+    parser.add_argument("--min-start-saturation", type=float,
+                        default=DEFAULT_MIN_START_SATURATION,
+                        help=f"lowest acceptable saturation with the densest quarter by the "
+                             f"ring count at each sample's start (default "
+                             f"{DEFAULT_MIN_START_SATURATION})")
     parser.add_argument("--report", action="store_true",
                         help="print the table and exit 0 whatever the targets say")
     args = parser.parse_args(argv)
     if not args.run_dirs and not args.safety_only:
         fail("expected at least one RUN_DIR")
-    for name in ("min_ring_speed", "min_saturation"):
+    for name in ("min_ring_speed", "min_saturation", "min_start_saturation"):
         v = getattr(args, name)
         if not math.isfinite(v) or v < 0:
             fail(f"--{name.replace('_', '-')}: expected a finite number >= 0, got {v}")
     try:
-        rows = [evaluate(d, False, args.min_ring_speed, args.min_saturation)
-                for d in args.run_dirs]
-        rows += [evaluate(d, True, args.min_ring_speed, args.min_saturation)
-                 for d in args.safety_only]
+        rows = [evaluate(d, False, args.min_ring_speed, args.min_saturation,
+                         args.min_start_saturation) for d in args.run_dirs]
+        rows += [evaluate(d, True, args.min_ring_speed, args.min_saturation,
+                          args.min_start_saturation) for d in args.safety_only]
     except InputError as e:
         fail(str(e))
     print(table(rows))
     failed = [r["run"] for r in rows if not all(r["checks"].values())]
     print(f"targets: collisions 0, offroad 0, all exited by their destinations, min ring speed >= "
-          f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g} "
+          f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g}, "
+          f"sat (start) >= {args.min_start_saturation:g} "
           f"(safety-only runs: collisions and offroad)")
     if failed:
         print(f"{len(failed)} of {len(rows)} runs miss a target: {', '.join(failed)}")

@@ -16,7 +16,7 @@ FIGURES = os.path.join(ROOT, "scripts", "macro_figures.py")
 VERIFY = os.path.join(ROOT, "scripts", "verify.py")
 
 HEADER = ("t_start,t_end,on_roundabout,exited,mean_speed,flow_vph,entered,released,queued,"
-          "max_queue,on_network")
+          "max_queue,on_network,on_roundabout_start")
 
 
 def macro_rows(ring, exits, speeds, length=60.0, last_length=None):
@@ -25,7 +25,8 @@ def macro_rows(ring, exits, speeds, length=60.0, last_length=None):
         t0 = k * length
         t1 = t0 + (last_length if (last_length and k == len(ring) - 1) else length)
         vs = "" if v is None else f"{v:.3f}"
-        rows.append(f"{t0:.3f},{t1:.3f},{n:.3f},{e},{vs},{e * 60.0:.3f},{e},{e},0,0,{n:.3f}")
+        rows.append(f"{t0:.3f},{t1:.3f},{n:.3f},{e},{vs},{e * 60.0:.3f},{e},{e},0,0,{n:.3f},"
+                    f"{round(n)}")
     return rows
 
 
@@ -205,6 +206,13 @@ class VerifyTest(TempDirTestCase):
         r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0")
         self.assertIn("FAIL: exited", r.stdout)
         self.assertNotIn("min speed", r.stdout.splitlines()[2])
+        # the starting-count saturation has its own target: 29 / 30 = 0.967 in "good"
+        r = run(VERIFY, self.path("good"), "--min-start-saturation", "0.97")
+        self.assertEqual(r.returncode, 1, r.stdout)
+        self.assertIn("0.967", r.stdout)
+        self.assertIn("FAIL: sat (start)", r.stdout)
+        r = run(VERIFY, self.path("good"), "--min-start-saturation", "0.96")
+        self.assertEqual(r.returncode, 0, r.stdout)
         # all out, but one by a branch other than its destination: not all out at
         # their destinations
         make_run(self.path("wrong"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0],
