@@ -646,6 +646,31 @@ TEST(SafetyBand, ALeaverLooksForOncomingBodiesAlongItsExitAxis) {
   EXPECT_EQ(limit(ego, {ahead}, false).kind, ConflictKind::Leader);
 }
 
+// D44: the leaver's axis band stops at the median. Rush seed 13: a leaver's front
+// 0.83 m right of the Iena median and an entering vehicle standing 0.15 m left
+// of it, entirely in the entry half: the symmetric band (1 m each side of the
+// front) reached 0.02 m into that body and held the leaver for good. Once the
+// leaver's front is across the median, the whole band counts again
+TEST(SafetyBand, ALeaversAxisBandStopsAtTheMedian) {
+  const VehicleParams vp;
+  MotionObs ego =
+      straight_obs(0, {80.0, -0.83 - 4.2 * std::sin(deg2rad(22.0))}, deg2rad(22.0), 0.5);
+  ego.theta_d = 0.0;
+  ego.leaving = true;
+  ASSERT_NEAR(ego.front.y, -0.83, 1e-9);
+  // entering, heading inbound, its body from y = 0.15 to 1.85, 6 m ahead
+  const MotionObs entering = straight_obs(1, {ego.front.x + 6.0 + vp.length, 1.0}, kPi, 0.0, true);
+  EXPECT_EQ(limit(ego, {entering}, false).kind, ConflictKind::None);
+  // reaching 0.1 m into the exit half, it is in the leaver's way
+  const MotionObs across = straight_obs(1, {ego.front.x + 6.0 + vp.length, 0.75}, kPi, 0.0, true);
+  EXPECT_EQ(limit(ego, {across}, false).kind, ConflictKind::Leader);
+  // a leaver whose front is 0.3 m across the median keeps the whole band
+  MotionObs over = ego;
+  over.p.y += 1.13;
+  over.front.y += 1.13;
+  EXPECT_EQ(limit(over, {entering}, false).kind, ConflictKind::Leader);
+}
+
 TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
   // the ego turns left on a rear-axle circle of radius 15 m about (0, 15); a
   // standing body on that arc, 60 deg round it, is off the straight band

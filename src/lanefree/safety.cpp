@@ -99,7 +99,7 @@ bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_o
 // Path distance from the ego's front to the part of a body inside a band
 // |lateral| <= half_width ahead of the front, in a frame where the path is the
 // x axis; +inf when no part is inside or it is farther than `range`.
-double band_distance(const Vec2 local[4], double half_width, double range) {
+double band_distance_between(const Vec2 local[4], double lo, double hi, double range) {
   double min_x = 1e18;
   double max_x = -1e18;
   for (int k = 0; k < 4; ++k) {
@@ -109,12 +109,16 @@ double band_distance(const Vec2 local[4], double half_width, double range) {
   if (max_x < 0.0 || min_x > range) return 1e18;
   Vec2 a[8];
   Vec2 b[8];
-  int n = clip_convex(local, 4, {0.0, -1.0}, -half_width, a);  // y <= half_width
-  n = clip_convex(a, n, {0.0, 1.0}, -half_width, b);           // y >= -half_width
+  int n = clip_convex(local, 4, {0.0, -1.0}, -hi, a);          // y <= hi
+  n = clip_convex(a, n, {0.0, 1.0}, lo, b);                    // y >= lo
   n = clip_convex(b, n, {1.0, 0.0}, 0.0, a);                   // x >= 0
   double d = 1e18;
   for (int k = 0; k < n; ++k) d = std::min(d, a[k].x);
   return d <= range ? d : 1e18;
+}
+
+double band_distance(const Vec2 local[4], double half_width, double range) {
+  return band_distance_between(local, -half_width, half_width, range);
 }
 
 // The same along a circle through the ego's front: centre c, radius rf, turning
@@ -161,7 +165,10 @@ double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
   return d;
 }
 
-// D40: the band along the ego's desired orientation (a leaver's exit axis)
+// D40: the band along the ego's desired orientation (a leaver's exit axis), within
+// the exit half: the branch median is the axis line through the roundabout's
+// centre, the entry half on its left. A front already across the median keeps
+// the whole band (bodies in that half are in its way)
 double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
                           double range) {
   const Vec2 h = unit(ego.theta_d);
@@ -169,7 +176,9 @@ double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
   Vec2 local[4];
   for (int k = 0; k < 4; ++k)
     local[k] = {dot(corners[k] - ego.front, h), dot(corners[k] - ego.front, n)};
-  return band_distance(local, half_width, range);
+  const double median = -dot(ego.front, n);  // the median's offset from the front
+  const double hi = median > 0.0 ? std::min(half_width, median) : half_width;
+  return band_distance_between(local, -half_width, hi, range);
 }
 
 }  // namespace
