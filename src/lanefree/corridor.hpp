@@ -104,11 +104,7 @@ Vec2 exit_arc_start(const Roundabout& g, int branch, double rho);
 // does the exit of `branch` take an exit arc (narrower than cp.exit_arc_width)?
 bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
 
-// Build the constraints the boundary controllers apply to the body's front
-// point (offset so that the whole body stays inside), for a vehicle in `zone`
-// whose front point has unwrapped progress `front_progress` (rad from the origin axis).
-// `lapping` (D39): after a missed exit the OD's inner boundary and the entry mouth
-// no longer apply; the island, the outer circle and the destination mouth do.
+// The offsets that keep the whole body inside when the front point is bounded.
 struct BodyOffsets {
   double line = 0.0;          // m, straight edges: w/2 + margin
   double outer = 0.0;         // m, outer circle
@@ -121,6 +117,11 @@ BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const Bou
 // offset radius the front point must keep from a circle of radius r that the body must stay outside
 double outside_circle_front_radius(double r, const BodyOffsets& o);
 
+// Build the constraints the boundary controllers apply to the body's front
+// point (offset so that the whole body stays inside), for a vehicle in `zone`
+// whose front point has unwrapped progress `front_progress` (rad from the origin axis).
+// `lapping` (D39): after a missed exit the OD's inner boundary and the entry mouth
+// no longer apply; the island, the outer circle and the destination mouth do.
 BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
                          const BodyOffsets& off, bool lapping = false);
 

@@ -90,15 +90,9 @@ bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_o
   return obs.id < ego.id;
 }
 
-// Path distance from the ego's front to the part of a body inside the band
-// |lateral| <= half_width ahead of the front; +inf when no part is inside or it
-// is farther than `range`. Skewed motion: the band runs along the heading.
-// Circular motion: along the circle through the front, in the unrolled frame
-// (arc length, radius offset); the body is small against the radius, so its
-// corners map to a convex quadrilateral there.
 // Path distance from the ego's front to the part of a body inside a band
-// |lateral| <= half_width ahead of the front, in a frame where the path is the
-// x axis; +inf when no part is inside or it is farther than `range`.
+// lo <= lateral <= hi ahead of the front, in a frame where the path is the x
+// axis; +inf when no part is inside or it is farther than `range`.
 double band_distance_between(const Vec2 local[4], double lo, double hi, double range) {
   double min_x = 1e18;
   double max_x = -1e18;
@@ -119,6 +113,13 @@ double band_distance_between(const Vec2 local[4], double lo, double hi, double r
 
 double band_distance(const Vec2 local[4], double half_width, double range) {
   return band_distance_between(local, -half_width, half_width, range);
+}
+
+// the body's corners in the frame of the straight line from `front` along `theta`
+void line_frame(Vec2 front, double theta, const Vec2 corners[4], Vec2 local[4]) {
+  const Vec2 h = unit(theta);
+  const Vec2 n = perp(h);
+  for (int k = 0; k < 4; ++k) local[k] = {dot(corners[k] - front, h), dot(corners[k] - front, n)};
 }
 
 // The same along a circle through the ego's front: centre c, radius rf, turning
@@ -147,11 +148,8 @@ double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
   if (ego.circular) {
     d = arc_band_distance(ego.front, {0.0, 0.0}, true, corners, half_width, range);
   } else {
-    const Vec2 h = unit(ego.theta);
-    const Vec2 n = perp(h);
     Vec2 local[4];
-    for (int k = 0; k < 4; ++k)
-      local[k] = {dot(corners[k] - ego.front, h), dot(corners[k] - ego.front, n)};
+    line_frame(ego.front, ego.theta, corners, local);
     d = band_distance(local, half_width, range);
   }
   // at low speed the steering command is no guide to the path (it swings while
@@ -171,12 +169,9 @@ double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
 // the whole band (bodies in that half are in its way)
 double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
                           double range) {
-  const Vec2 h = unit(ego.theta_d);
-  const Vec2 n = perp(h);
   Vec2 local[4];
-  for (int k = 0; k < 4; ++k)
-    local[k] = {dot(corners[k] - ego.front, h), dot(corners[k] - ego.front, n)};
-  const double median = -dot(ego.front, n);  // the median's offset from the front
+  line_frame(ego.front, ego.theta_d, corners, local);
+  const double median = -dot(ego.front, perp(unit(ego.theta_d)));  // offset from the front
   const double hi = median > 0.0 ? std::min(half_width, median) : half_width;
   return band_distance_between(local, -half_width, hi, range);
 }

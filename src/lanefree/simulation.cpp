@@ -589,7 +589,7 @@ void Simulation::update_phases() {
   for (size_t i = 0; i < state_.size(); ++i) {
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& c = m.corridor(t.origin, t.destination);
-    const bool lapping = t.missed_exits > 0;
+    const bool lapping = t.lapping();
     const Vec2 p{state_.x[i], state_.y[i]};
     const Vec2 pf = p + sigma * unit(state_.theta[i]);
     const double remaining = c.exit_total - state_.progress[i];
@@ -691,7 +691,7 @@ void Simulation::audit_state() {
     const Corridor& c = m.corridor(t.origin, t.destination);
     // a vehicle leaving by a wrong branch is out of its corridor by definition
     state_.offroad[i] = depth;
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.missed_exits > 0);
+    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping());
     if (!state_.in_corridor[i]) {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
@@ -736,7 +736,7 @@ void Simulation::control(std::vector<Row>& rows) {
     if (zone_of(ph) == Zone::Ring) {
       const Polar pol = to_polar(p.x, p.y, state_.theta[i]);
       const double remaining = std::max(0.0, cor.exit_total - state_.progress[i]);
-      const bool lapping = t.missed_exits > 0;
+      const bool lapping = t.lapping();
       s_d[i] = ring_deviation(m, t.alpha, t.origin, t.destination, lapping, p, remaining) +
                state_.ref_offset[i];
       // rate of s_d along the current heading, by a finite difference over one step (D8)
@@ -818,7 +818,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    t.destination,
                    state_.leaving_by[i],
                    state_.progress[i],
-                   t.missed_exits > 0,
+                   t.lapping(),
                    s_d[i],
                    s_d_rate[i],
                    rho_sec[static_cast<size_t>(t.origin)],

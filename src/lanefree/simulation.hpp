@@ -72,6 +72,7 @@ struct Trip {
   int corridor_violations = 0;  // steps with the reference point outside the corridor
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
   int missed_exits = 0;         // times it passed its exit on the ring and went round again (D39)
+  bool lapping() const { return missed_exits > 0; }  // going round again (D39)
 };
 
 // Hot, contiguous per-vehicle state of the vehicles now on the network
