@@ -4,7 +4,7 @@
 Usage:
     /usr/bin/python3 scripts/verify.py RUN_DIR [RUN_DIR ...] [--safety-only RUN_DIR]...
                                        [--min-ring-speed V] [--min-saturation S]
-                                       [--min-start-saturation S] [--report]
+                                       [--min-top-saturation S] [--report]
 
 Reads summary.json and macro.csv (docs/outputs.md) of each run and prints one row
 per run:
@@ -14,15 +14,21 @@ per run:
     exited       exited / trips, none by a wrong branch          target all
     min speed    lowest sample mean_speed among the samples with a vehicle on the
                  ring (m/s)                                      target >= --min-ring-speed
-    saturation   mean exits over the densest quarter of samples (most vehicles on
-                 the ring) / mean exits over the best quarter (most exits); full-
-                 length samples only, a quarter is ceil(n / 4)   target >= --min-saturation
-    sat (start)  the same, with the densest quarter chosen by on_roundabout_start (the
-                 ring count at each sample's first step) instead of the sample mean.
-                 A sample whose exits stall holds more vehicles on average for that
-                 reason alone; its starting count does not depend on its own exits
-                 (docs/decisions.md D31).          target >= --min-start-saturation
+    saturation   the diagram's densest quarter against its best quarter: the full-length
+                 samples sorted by on_roundabout_start (the ring count at each sample's
+                 first step; ties in time order) and cut into four quarters at
+                 floor(j n / 4); mean exits of the densest quarter / the highest of the
+                 four quarters' mean exits (docs/decisions.md D45)
+                                                 target >= --min-saturation
                  "-" (and the target missed) for runs without the column
+    sat (mean)   the same with the quarters by on_roundabout (the sample mean count),
+                 which a minute whose exits stall raises by itself (D31); reported only
+    top (start)  mean exits of the densest quarter by on_roundabout_start over the mean
+                 exits of the best quarter of samples (the ceil(n / 4) samples with the
+                 most exits); reported only (D31, D45: a diagram that does not fall
+                 scores about 0.89 on it with 1-minute samples)
+    top (mean)   the same with the densest quarter by on_roundabout: the issue's example
+                 measure read literally       target >= --min-top-saturation
     capacity     mean exits of the best quarter, per hour (veh/h; reported only)
     ended        how the run ended: empty (+ drain time after the last release),
                  drain_limit, duration or collision (reported only)
@@ -45,10 +51,11 @@ from figures import read_json  # noqa: E402
 from macro_figures import InputError, read_macro  # noqa: E402
 
 DEFAULT_MIN_RING_SPEED = 2.0  # m/s: a sample mean below this is taken as (quasi-)gridlock
-DEFAULT_MIN_SATURATION = 0.8  # exits at the highest densities keep 80 % of the best
-# the same with the densest quarter chosen by the ring count at each sample's start,
-# free of the bias of a stalled minute raising its own mean count (D31): 90 %
-DEFAULT_MIN_START_SATURATION = 0.9
+# the diagram's densest quarter keeps 90 % of the exits of its best quarter (D45)
+DEFAULT_MIN_SATURATION = 0.9
+# the densest minutes keep 80 % of the exits of the best minutes (the issue's example
+# measure; a flat diagram scores about 0.89 on it with 1-minute samples, D45)
+DEFAULT_MIN_TOP_SATURATION = 0.8
 
 
 def fail(msg):
@@ -93,10 +100,10 @@ def full_samples(macro):
     return [i for i in range(len(length)) if length[i] >= max(length) - 1e-6] if len(length) else []
 
 
-def saturation_by(macro, full, column):
+def top_saturation_by(macro, full, column):
     """mean exits of the densest quarter of the `full` samples by `column` over the
-    mean exits of the best quarter; nan when there is none."""
-    if not full:
+    mean exits of the best quarter of samples (most exits); nan when there is none."""
+    if not full or column not in macro:
         return math.nan
     exits = [float(macro["exited"][i]) for i in full]
     ring = [float(macro[column][i]) for i in full]
@@ -106,36 +113,55 @@ def saturation_by(macro, full, column):
     return sum(exits[i] for i in densest) / k / best if best > 0 else math.nan
 
 
+def diagram_quarters(macro, full, column):
+    """mean exits of the four quarters of the `full` samples sorted by `column`
+    (ascending, ties in time order), cut at floor(j n / 4): the densest quarter is the
+    ceil(n / 4) samples with the highest counts. Empty quarters (n < 4) are left out."""
+    order = sorted(full, key=lambda i: (float(macro[column][i]), -i))
+    n = len(order)
+    cuts = [j * n // 4 for j in range(5)]
+    return [sum(float(macro["exited"][i]) for i in order[lo:hi]) / (hi - lo)
+            for lo, hi in zip(cuts, cuts[1:]) if hi > lo]
+
+
+def saturation_by(macro, full, column):
+    """(D45) mean exits of the diagram's densest quarter by `column` over the highest
+    quarter mean; nan when the column is missing, no sample is full or none exits."""
+    if not full or column not in macro:
+        return math.nan
+    means = diagram_quarters(macro, full, column)
+    return means[-1] / max(means) if max(means) > 0 else math.nan
+
+
 def measures(macro):
-    """min ring speed, saturation and capacity (veh/h) from the columns of macro.csv."""
+    """min ring speed, capacity (veh/h) and the four saturation measures (a dict)."""
     speeds = [v for v in macro["mean_speed"] if not math.isnan(v)]
     min_speed = min(speeds) if speeds else math.nan
     full = full_samples(macro)
+    sat = {
+        "saturation": saturation_by(macro, full, "on_roundabout_start"),
+        "sat (mean)": saturation_by(macro, full, "on_roundabout"),
+        "top (start)": top_saturation_by(macro, full, "on_roundabout_start"),
+        "top (mean)": top_saturation_by(macro, full, "on_roundabout"),
+    }
     if not full:
-        return min_speed, math.nan, math.nan
+        return min_speed, math.nan, sat
     best = quarter_mean([float(macro["exited"][i]) for i in full])
-    saturation = saturation_by(macro, full, "on_roundabout")
     length = macro["t_end"] - macro["t_start"]
     capacity = best * 3600.0 / float(length[full[0]])
-    return min_speed, saturation, capacity
+    return min_speed, capacity, sat
 
 
-def start_saturation(macro):
-    """saturation with the densest quarter by the ring count at each sample's start
-    (on_roundabout_start); nan when the column is missing or no sample is full."""
-    if "on_roundabout_start" not in macro:
-        return math.nan
-    return saturation_by(macro, full_samples(macro), "on_roundabout_start")
+SATURATIONS = ("saturation", "sat (mean)", "top (start)", "top (mean)")
 
 
 def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
-             min_start_target=DEFAULT_MIN_START_SATURATION):
+             min_top_target=DEFAULT_MIN_TOP_SATURATION):
     if not os.path.isdir(run_dir):
         raise InputError(f"{run_dir}: not a directory (expected a lanefree run directory)")
     s = read_summary(os.path.join(run_dir, "summary.json"))
     macro = read_macro(os.path.join(run_dir, "macro.csv"))
-    min_speed, saturation, capacity = measures(macro)
-    sat_start = start_saturation(macro)
+    min_speed, capacity, sat = measures(macro)
     checks = {
         "collisions": s["collisions"] == 0,
         "offroad": s["offroad"] == 0,
@@ -144,31 +170,33 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
         # every trip out, and each by its own destination
         checks["exited"] = s["exited"] == s["trips"] and s["wrong"] == 0
         checks["min speed"] = not math.isnan(min_speed) and min_speed >= min_speed_target
-        checks["saturation"] = not math.isnan(saturation) and saturation >= min_sat_target
-        checks["sat (start)"] = not math.isnan(sat_start) and sat_start >= min_start_target
+        checks["saturation"] = (not math.isnan(sat["saturation"])
+                                and sat["saturation"] >= min_sat_target)
+        checks["top (mean)"] = (not math.isnan(sat["top (mean)"])
+                                and sat["top (mean)"] >= min_top_target)
     d = s["drain"]
     ended = str(d.get("ended_by", "?"))
     if ended == "empty" and isinstance(d.get("drain_time_s"), (int, float)):
         ended += f" +{d['drain_time_s']:.0f} s"
     policy = {True: "entering", False: "rotating", None: "?"}[s["entering_priority"]]
-    return {
+    row = {
         "run": os.path.basename(os.path.normpath(run_dir)),
         "policy": policy + (" (safety only)" if safety_only else ""),
         "collisions": str(s["collisions"]),
         "offroad": str(s["offroad"]),
         "exited": f"{s['exited']}/{s['trips']}" + (f" ({s['wrong']} wrong)" if s["wrong"] else ""),
         "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
-        # three decimals: a 0.897 must not read as the 0.90 it misses
-        "saturation": "-" if math.isnan(saturation) else f"{saturation:.3f}",
-        "sat (start)": "-" if math.isnan(sat_start) else f"{sat_start:.3f}",
         "capacity": "-" if math.isnan(capacity) else f"{capacity:.0f}",
         "ended": ended,
         "checks": checks,
     }
+    # three decimals: a 0.897 must not read as the 0.90 it misses
+    row.update({k: "-" if math.isnan(v) else f"{v:.3f}" for k, v in sat.items()})
+    return row
 
 
-COLUMNS = ["run", "policy", "collisions", "offroad", "exited", "min speed", "saturation",
-           "sat (start)", "capacity", "ended", "result"]
+COLUMNS = ["run", "policy", "collisions", "offroad", "exited", "min speed", *SATURATIONS,
+           "capacity", "ended", "result"]
 
 
 def table(rows):
@@ -177,8 +205,8 @@ def table(rows):
         failed = [k for k, ok in r["checks"].items() if not ok]
         r = dict(r, result="PASS" if not failed else "FAIL: " + ", ".join(failed))
         cells.append([r[c] for c in COLUMNS])
-    heads = ["run", "policy", "collisions", "offroad", "exited", "min v (m/s)", "saturation",
-             "sat (start)", "capacity (veh/h)", "ended", "result"]
+    heads = ["run", "policy", "collisions", "offroad", "exited", "min v (m/s)", *SATURATIONS,
+             "capacity (veh/h)", "ended", "result"]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
     out = ["  ".join(h.ljust(w) for h, w in zip(heads, widths)).rstrip(),
            "  ".join("-" * w for w in widths)]
@@ -197,34 +225,34 @@ def main(argv=None):
                         help=f"m/s, lowest acceptable sample mean ring speed "
                              f"(default {DEFAULT_MIN_RING_SPEED})")
     parser.add_argument("--min-saturation", type=float, default=DEFAULT_MIN_SATURATION,
-                        help=f"lowest acceptable saturation measure (default "
-                             f"{DEFAULT_MIN_SATURATION})")
-    parser.add_argument("--min-start-saturation", type=float,
-                        default=DEFAULT_MIN_START_SATURATION,
-                        help=f"lowest acceptable saturation with the densest quarter by the "
-                             f"ring count at each sample's start (default "
-                             f"{DEFAULT_MIN_START_SATURATION})")
+                        help=f"lowest acceptable saturation: the diagram's densest quarter "
+                             f"over its best quarter (default {DEFAULT_MIN_SATURATION})")
+    parser.add_argument("--min-top-saturation", type=float,
+                        default=DEFAULT_MIN_TOP_SATURATION,
+                        help=f"lowest acceptable top (mean): the densest quarter of samples "
+                             f"over the best quarter of samples (default "
+                             f"{DEFAULT_MIN_TOP_SATURATION})")
     parser.add_argument("--report", action="store_true",
                         help="print the table and exit 0 whatever the targets say")
     args = parser.parse_args(argv)
     if not args.run_dirs and not args.safety_only:
         fail("expected at least one RUN_DIR")
-    for name in ("min_ring_speed", "min_saturation", "min_start_saturation"):
+    for name in ("min_ring_speed", "min_saturation", "min_top_saturation"):
         v = getattr(args, name)
         if not math.isfinite(v) or v < 0:
             fail(f"--{name.replace('_', '-')}: expected a finite number >= 0, got {v}")
     try:
         rows = [evaluate(d, False, args.min_ring_speed, args.min_saturation,
-                         args.min_start_saturation) for d in args.run_dirs]
+                         args.min_top_saturation) for d in args.run_dirs]
         rows += [evaluate(d, True, args.min_ring_speed, args.min_saturation,
-                          args.min_start_saturation) for d in args.safety_only]
+                          args.min_top_saturation) for d in args.safety_only]
     except InputError as e:
         fail(str(e))
     print(table(rows))
     failed = [r["run"] for r in rows if not all(r["checks"].values())]
     print(f"targets: collisions 0, offroad 0, all exited by their destinations, min ring speed >= "
           f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g}, "
-          f"sat (start) >= {args.min_start_saturation:g} "
+          f"top (mean) >= {args.min_top_saturation:g} "
           f"(safety-only runs: collisions and offroad)")
     if failed:
         print(f"{len(failed)} of {len(rows)} runs miss a target: {', '.join(failed)}")

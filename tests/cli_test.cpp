@@ -631,7 +631,8 @@ TEST_F(Cli, StrictReturns3OnlyWhenTheAuditFails) {
   // 5 s: no trip can finish, so the audit fails
   Result r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--strict", "--set", "simulation.duration=5"});
   EXPECT_EQ(r.rc, 3) << r.err;
-  EXPECT_TRUE(contains(r.out, "FAILED")) << r.out;
+  // the audit line names the counts that failed it, as summary.json spells them
+  EXPECT_TRUE(contains(r.out, "audit: FAILED (unfinished_trips)")) << r.out;
   // the run directory is still written, and says why
   const auto sum = nlohmann::json::parse(read_text(dir_ / "short" / "summary.json"));
   EXPECT_FALSE(sum.at("audit").at("passed").get<bool>());

@@ -69,6 +69,38 @@ ScenarioDef short_rush(int total, double window, double drain,
   return load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-rush.toml", o);
 }
 
+TEST(AuditPassed, EachCountOfTheBarFailsItAndIsNamed) {
+  Audit a;
+  EXPECT_TRUE(audit_passed(a));
+  EXPECT_TRUE(audit_failures(a).empty());
+  // counted but not part of the bar: limit hits, safety and boundary activity
+  a.accel_limit_hits = 5;
+  a.safety_active = 7;
+  a.boundary_active = 3;
+  EXPECT_TRUE(audit_passed(a));
+  a.corridor_violations = 4;
+  a.dev_beyond_theta = 12;
+  EXPECT_FALSE(audit_passed(a));
+  EXPECT_EQ(audit_failures(a),
+            (std::vector<std::string>{"corridor_violation_vehicle_steps",
+                                      "orientation_beyond_theta_vehicle_steps"}));
+  // the names are the keys of summary.json's audit, which holds the counts
+  const nlohmann::json j = audit_to_json(a);
+  for (const std::string& key : audit_failures(a))
+    EXPECT_NE(j.at(key).get<std::int64_t>(), 0) << key;
+  EXPECT_FALSE(j.at("passed").get<bool>());
+  Audit b;
+  b.collision_events = 1;
+  b.offroad_steps = 1;
+  b.wrong_exits = 1;
+  b.missed_exits = 1;
+  b.unfinished = 1;
+  b.numerical_issues = 1;
+  EXPECT_EQ(audit_failures(b).size(), 6U);
+  for (const std::string& key : audit_failures(b))
+    EXPECT_EQ(audit_to_json(b).at(key).get<std::int64_t>(), 1) << key;
+}
+
 TEST(RunMacro, ShortRushHourBooksAndTrajectoriesAgree) {
   const ScenarioDef sc = short_rush(40, 120.0, 150.0);
   TempDir tmp("lanefree-run");

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -20,11 +21,24 @@ namespace lanefree {
 
 namespace fs = std::filesystem;
 
-bool audit_passed(const Audit& a) {
-  return a.collision_events == 0 && a.offroad_steps == 0 && a.corridor_violations == 0 &&
-         a.wrong_exits == 0 && a.missed_exits == 0 && a.unfinished == 0 &&
-         a.numerical_issues == 0 && a.dev_beyond_theta == 0;
+std::vector<std::string> audit_failures(const Audit& a) {
+  const std::pair<const char*, std::int64_t> counts[] = {
+      {"collision_events", a.collision_events},
+      {"offroad_vehicle_steps", a.offroad_steps},
+      {"corridor_violation_vehicle_steps", a.corridor_violations},
+      {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
+      {"wrong_exits", a.wrong_exits},
+      {"missed_exits", a.missed_exits},
+      {"unfinished_trips", a.unfinished},
+      {"numerical_issues", a.numerical_issues},
+  };
+  std::vector<std::string> failed;
+  for (const auto& [key, count] : counts)
+    if (count != 0) failed.emplace_back(key);
+  return failed;
 }
+
+bool audit_passed(const Audit& a) { return audit_failures(a).empty(); }
 
 nlohmann::json audit_to_json(const Audit& a) {
   nlohmann::json j;

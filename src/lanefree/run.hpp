@@ -7,6 +7,7 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -35,8 +36,12 @@ struct RunResult {
 };
 
 // Whether the audit shows the physical bar: no collision, no body off the road,
-// no reference point out of its corridor, no wrong exit, every trip out.
+// no reference point out of its corridor, no orientation beyond its phase's
+// Theta, no wrong or missed exit, no numerical issue, every trip out.
 bool audit_passed(const Audit& a);
+
+// The counts that fail audit_passed, named as the summary.json keys (empty when it passes).
+std::vector<std::string> audit_failures(const Audit& a);
 
 // Runs the scenario; on success the run directory holds complete files, on
 // failure or cancellation nothing is left under out_dir (a previous run there is kept).

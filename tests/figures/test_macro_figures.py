@@ -166,16 +166,69 @@ class VerifyTest(TempDirTestCase):
         }
         import numpy as np
         macro = {k: np.array(v, dtype=float) for k, v in macro.items()}
-        min_speed, saturation, capacity = verify.measures(macro)
+        min_speed, capacity, sat = verify.measures(macro)
         self.assertAlmostEqual(min_speed, 0.1)  # the partial sample's speed still counts
-        self.assertAlmostEqual(saturation, (30 + 31) / (40 + 38))  # the partial one does not
-        self.assertAlmostEqual(capacity, 39.0 * 60.0)
+        self.assertAlmostEqual(capacity, 39.0 * 60.0)  # the partial one does not count
+        # the example read literally: the two densest by mean count exit 30 and
+        # 31, the best two samples 40 and 38
+        self.assertAlmostEqual(sat["top (mean)"], (30 + 31) / (40 + 38))
+        # the diagram's quarters by mean count: 5, 8 | 10, 20 | 25, 30 | 40, 50 exit
+        # 5.5 | 25 | 30 | 30.5: its densest quarter is its best
+        self.assertAlmostEqual(sat["sat (mean)"], 1.0)
         # no on_roundabout_start column (older runs): not measured
-        self.assertTrue(math.isnan(verify.start_saturation(macro)))
+        self.assertTrue(math.isnan(sat["saturation"]))
+        self.assertTrue(math.isnan(sat["top (start)"]))
         # by the count at each sample's start the densest two are the samples that
         # start with 45 and 42 (exits 38 and 20), not those of the highest means
         macro["on_roundabout_start"] = np.array([0, 6, 45, 25, 35, 40, 42, 9, 70], dtype=float)
-        self.assertAlmostEqual(verify.start_saturation(macro), (38 + 20) / (40 + 38))
+        _, _, sat = verify.measures(macro)
+        self.assertAlmostEqual(sat["top (start)"], (38 + 20) / (40 + 38))
+        # quarters by start: 0, 6 | 9, 25 | 35, 40 | 42, 45 exit 8.5 | 23 | 30.5 | 29
+        self.assertAlmostEqual(sat["saturation"], 29 / 30.5)
+
+    def test_quarters_of_the_diagram(self):
+        sys.path.insert(0, os.path.join(ROOT, "scripts"))
+        import verify
+        import numpy as np
+
+        def quarters(counts, exits):
+            macro = {"on_roundabout": np.array(counts, dtype=float),
+                     "exited": np.array(exits, dtype=float)}
+            return verify.diagram_quarters(macro, list(range(len(counts))), "on_roundabout")
+        # cut at floor(j n / 4): 5 samples give 1 | 1 | 1 | 2, the densest quarter being
+        # the ceil(5 / 4) = 2 densest samples
+        self.assertEqual(quarters([1, 2, 3, 4, 5], [10, 20, 30, 40, 50]), [10, 20, 30, 45])
+        # ties in count: the later sample counts as the less dense one
+        self.assertEqual(quarters([7, 7, 7, 7], [1, 2, 3, 4]), [4, 3, 2, 1])
+        # fewer than 4 samples: the empty quarters are left out
+        self.assertEqual(quarters([3, 1, 2], [30, 10, 20]), [10, 20, 30])
+
+    def test_a_flat_diagram_saturates_and_a_falling_one_does_not(self):
+        # D45: 24 samples whose counts rise 20..43 and whose exits do not depend on
+        # the count: the spread of a 1-minute count (here 55..75) around 65
+        sys.path.insert(0, os.path.join(ROOT, "scripts"))
+        import verify
+        import numpy as np
+        spread = [65, 55, 75, 60, 70, 65, 58, 72, 62, 68, 65, 56,
+                  74, 61, 69, 65, 57, 73, 63, 67, 65, 59, 71, 64]
+        counts = list(range(20, 44))
+        macro = {"t_start": np.array([60.0 * k for k in range(24)]),
+                 "t_end": np.array([60.0 * (k + 1) for k in range(24)]),
+                 "on_roundabout": np.array(counts, dtype=float),
+                 "on_roundabout_start": np.array(counts, dtype=float),
+                 "exited": np.array(spread, dtype=float),
+                 "mean_speed": np.full(24, 6.0)}
+        _, _, sat = verify.measures(macro)
+        # the best quarter of samples is the top of the spread (72.5), so a diagram
+        # that does not fall scores under 0.9 against it...
+        self.assertLess(sat["top (start)"], 0.9)
+        # ...while its quarters of the diagram stay within 3 % of one another
+        self.assertGreater(sat["saturation"], 0.97)
+        # the same spread on a diagram that falls by a third over its densest half
+        falling = [e * (1.0 if c < 32 else 1.0 - (c - 31) / 36.0) for c, e in zip(counts, spread)]
+        macro["exited"] = np.array(falling)
+        _, _, sat = verify.measures(macro)
+        self.assertLess(sat["saturation"], 0.8)
 
     def test_table_and_exit_codes(self):
         make_run(self.path("good"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0])
@@ -186,13 +239,14 @@ class VerifyTest(TempDirTestCase):
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("PASS", r.stdout)
         head = r.stdout.splitlines()[0]
-        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation", "sat (start)"):
+        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation", "sat (mean)",
+                    "top (start)", "top (mean)"):
             self.assertIn(col, head)
         r = run(VERIFY, self.path("good"), self.path("jam"))
         self.assertEqual(r.returncode, 1)
         jam = [l for l in r.stdout.splitlines() if l.startswith("jam")][0]
         self.assertIn("27/100", jam)
-        self.assertIn("FAIL: exited, min speed, saturation", jam)
+        self.assertIn("FAIL: exited, min speed, saturation, top (mean)", jam)
         self.assertIn("drain", r.stdout + "drain")  # the table names how each run ended
         # safety-only runs are held to collisions and offroad only
         r = run(VERIFY, "--safety-only", self.path("jam"))
@@ -206,13 +260,15 @@ class VerifyTest(TempDirTestCase):
         r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0")
         self.assertIn("FAIL: exited", r.stdout)
         self.assertNotIn("min speed", r.stdout.splitlines()[2])
-        # the starting-count saturation has its own target: 29 / 30 = 0.967 in "good"
-        r = run(VERIFY, self.path("good"), "--min-start-saturation", "0.97")
-        self.assertEqual(r.returncode, 1, r.stdout)
-        self.assertIn("0.967", r.stdout)
-        self.assertIn("FAIL: sat (start)", r.stdout)
-        r = run(VERIFY, self.path("good"), "--min-start-saturation", "0.96")
-        self.assertEqual(r.returncode, 0, r.stdout)
+        # each saturation target has its own option: 29 / 30 = 0.967 in "good"
+        for option, check in (("--min-saturation", "saturation"),
+                              ("--min-top-saturation", "top (mean)")):
+            r = run(VERIFY, self.path("good"), option, "0.97")
+            self.assertEqual(r.returncode, 1, r.stdout)
+            self.assertIn("0.967", r.stdout)
+            self.assertIn("FAIL: " + check, r.stdout)
+            r = run(VERIFY, self.path("good"), option, "0.96")
+            self.assertEqual(r.returncode, 0, r.stdout)
         # all out, but one by a branch other than its destination: not all out at
         # their destinations
         make_run(self.path("wrong"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0],
