@@ -481,7 +481,7 @@ TEST(Boundary, CrossingHardBoundsNearerBoundaryWins) {
 
 TEST(Boundary, CrossingSoftBoundsNearerBoundaryWins) {
   const VehicleParams vp = vehicle();
-  const BoundaryParams bp;
+  const BoundaryParams bp;  // crossed_blend 0 (default): the nearer boundary alone
   const BodyOffsets off = offsets();
   const BoundarySet set = narrow_road(false, false, off);
   const double yf = 0.4;
@@ -492,6 +492,47 @@ TEST(Boundary, CrossingSoftBoundsNearerBoundaryWins) {
   EXPECT_TRUE(cb.crossed_soft);
   EXPECT_NEAR(cb.lo, lo_right, 1e-12);
   EXPECT_NEAR(cb.hi, lo_right, 1e-12);
+}
+
+TEST(Boundary, CrossingSoftBoundsAreBlendedByTheirClearances) {
+  // D46: the two crossed corridor bounds weighted by exp(-g / crossed_blend)
+  const VehicleParams vp = vehicle();
+  BoundaryParams bp;
+  bp.crossed_blend = 0.5;  // m
+  const BodyOffsets off = offsets();
+  const BoundarySet set = narrow_road(false, false, off);
+  const double yf = 0.4;
+  const CurvatureBounds cb = boundary_bounds(EgoObs{0.0, yf, 0.0, 12.0}, set, bp, off);
+  const double g_right = yf - off.line;         // -0.55: the nearer boundary
+  const double g_left = (1.0 - off.line) - yf;  // -0.35
+  const double lo_right = lower_bound_y_ge(g_right, 0.0, bp.kappa, vp.length);
+  const double hi_left = upper_bound_y_le(g_left, 0.0, bp.kappa, vp.length);
+  const double w = std::exp(-(g_left - g_right) / bp.crossed_blend);
+  EXPECT_TRUE(cb.crossed_soft);
+  EXPECT_NEAR(cb.lo, (lo_right + w * hi_left) / (1.0 + w), 1e-12);
+  EXPECT_NEAR(cb.hi, cb.lo, 0.0);
+  // between the two requests, nearer the nearer boundary's
+  EXPECT_GT(cb.lo, hi_left);
+  EXPECT_LT(cb.lo, lo_right);
+  EXPECT_LT(lo_right - cb.lo, cb.lo - hi_left);
+}
+
+TEST(Boundary, CrossedCorridorCurvatureIsContinuousWhereTheNearerBoundarySwitches) {
+  // two violated corridor bounds asking for opposite turns, their clearances
+  // crossing: the command moves by little, where the nearer one alone flips it
+  const double lo = 0.10, hi = -0.13;  // 1/m, as measured on rush seed 1 (D46)
+  for (double dg : {-0.02, -0.005, 0.005, 0.02}) {
+    const double g_lo = -0.5 + dg, g_hi = -0.5 - dg;
+    const double blended = crossed_corridor_curvature(lo, g_lo, hi, g_hi, 0.5);
+    const double at_equal = crossed_corridor_curvature(lo, -0.5, hi, -0.5, 0.5);
+    EXPECT_NEAR(at_equal, 0.5 * (lo + hi), 1e-15);
+    EXPECT_LT(std::abs(blended - at_equal), 0.25 * (lo - hi) * 4.0 * std::abs(dg) / 0.5 + 1e-12)
+        << dg;
+    EXPECT_EQ(crossed_corridor_curvature(lo, g_lo, hi, g_hi, 0.0), dg < 0.0 ? lo : hi) << dg;
+  }
+  // 3 m apart (six blend lengths), the nearer boundary wins but for exp(-6) = 0.25 %
+  EXPECT_NEAR(crossed_corridor_curvature(lo, -2.0, hi, 1.0, 0.5), lo, 3e-3 * (lo - hi));
+  EXPECT_NEAR(crossed_corridor_curvature(lo, 1.0, hi, -2.0, 0.5), hi, 3e-3 * (lo - hi));
 }
 
 TEST(Boundary, CrossingHardAndSoftHardIntervalIsRespected) {

@@ -176,6 +176,24 @@ void tighten_hi(Bound& cur, double value, double clearance) {
   if (value < cur.value) cur = {value, clearance};
 }
 
+}  // namespace
+
+double crossed_corridor_curvature(double lo, double lo_clearance, double hi, double hi_clearance,
+                                  double blend) {
+  // D46: the nearer boundary alone would switch sides whenever the two clearances
+  // cross, and a vehicle squeezed between two violated corridor bounds (e.g. its
+  // corridor line and a side neighbour) then steers lo, hi, lo, ... each step; a
+  // weight that falls smoothly with the clearance keeps the command continuous
+  if (blend <= 0.0) return lo_clearance <= hi_clearance ? lo : hi;
+  // weights relative to the nearer bound: w = exp(-(g - g_min) / blend), in (0, 1]
+  const double g_min = std::min(lo_clearance, hi_clearance);
+  const double w_lo = std::exp(-(lo_clearance - g_min) / blend);
+  const double w_hi = std::exp(-(hi_clearance - g_min) / blend);
+  return (w_lo * lo + w_hi * hi) / (w_lo + w_hi);
+}
+
+namespace {
+
 // does the ray from q along h leave the circle member through the mouth?
 bool ray_enters_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
   const Constraint& circ = grp.member[1];
@@ -263,11 +281,7 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
   if (lo_s.value > hi_h.value || hi_s.value < lo_h.value) out.crossed_soft = true;
   if (lo > hi) {
     out.crossed_soft = true;
-    if (lo_s.clearance <= hi_s.clearance) {
-      hi = lo;
-    } else {
-      lo = hi;
-    }
+    lo = hi = crossed_corridor_curvature(lo, lo_s.clearance, hi, hi_s.clearance, bp.crossed_blend);
   }
   out.lo = lo;
   out.hi = hi;

@@ -111,6 +111,10 @@ struct CircularNlfcParams {
 struct BoundaryParams {
   double kappa = 0.15;   // 1/m, approach rate of the body front to a boundary per metre driven
   double margin = 0.10;  // m, extra clearance between body and boundary
+  // m: two corridor bounds that cross are blended with weights exp(-clearance /
+  // crossed_blend), so the nearer boundary wins by far only when it is nearer by
+  // more than a few of these; 0 (default) gives the nearer one alone (decisions.md D46)
+  double crossed_blend = 0.0;
 };
 
 // [corridor]

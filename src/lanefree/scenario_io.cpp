@@ -114,6 +114,7 @@ template <class P, class F>
 void boundary_fields(P& p, F& f) {
   f("kappa", p.kappa);
   f("margin", p.margin);
+  f("crossed_blend", p.crossed_blend);
 }
 
 template <class P, class F>
@@ -717,6 +718,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
                         approx(1.0 / v.length)),
             {"boundary.kappa", "vehicle.length"});
   c.non_negative("boundary.margin", bd.margin);
+  c.non_negative("boundary.crossed_blend", bd.crossed_blend);
 
   const auto& co = p.corridor;
   // the approach line at phi_b must leave the inner circle outward
