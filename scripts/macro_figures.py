@@ -16,7 +16,9 @@ Writes into DIR (default: the only RUN_DIR; required with several), each
 atomically (temp file, then os.replace):
     fd.png            the fundamental diagram: exits per sample and mean detector
                       flow against vehicles on the ring, one marker per sample
-                      (Figs. 14 and 16); several runs are overlaid
+                      (Figs. 14 and 16); several runs are overlaid. On the exits
+                      panel a line joins the means of the diagram's four quarters
+                      by on_roundabout_start (decisions.md D45)
     timeseries.png    on_roundabout, exited, mean_speed and flow_vph per sample
                       (Figs. 15 and 17); several runs are overlaid
     snapshot.png      the whole roundabout at its busiest step (Fig. 13): the step
@@ -215,6 +217,17 @@ def _full(macro):
     return length >= np.max(length) - 1e-6
 
 
+def diagram_quarter_indices(macro, full, column):
+    """The samples `full` (indices) sorted by `column` (ascending, ties in time order)
+    and cut into four quarters at floor(j n / 4), so that the densest quarter is the
+    ceil(n / 4) samples with the highest counts; empty quarters (n < 4) are left out
+    (docs/decisions.md D45)."""
+    order = sorted(full, key=lambda i: (float(macro[column][i]), -i))
+    n = len(order)
+    cuts = [j * n // 4 for j in range(5)]
+    return [order[lo:hi] for lo, hi in zip(cuts, cuts[1:]) if hi > lo]
+
+
 def figure_fd(runs):
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.5))
     for k, run in enumerate(runs):
@@ -227,6 +240,17 @@ def figure_fd(runs):
             if np.any(~full):
                 ax.scatter(m["on_roundabout"][~full], m[col][~full], s=18, facecolors="none",
                            edgecolors=colour, marker=marker, zorder=3)
+        # D45: the diagram's quarters by the ring count at each sample's start, each
+        # at its mean count and mean exits (verify.py's saturation compares the last
+        # with the highest)
+        if "on_roundabout_start" in m:
+            quarters = diagram_quarter_indices(m, list(np.flatnonzero(full)),
+                                               "on_roundabout_start")
+            if len(quarters) == 4:
+                xs = [float(np.mean(m["on_roundabout"][q])) for q in quarters]
+                ys = [float(np.mean(m["exited"][q])) for q in quarters]
+                axes[0].plot(xs, ys, color=colour, lw=1.2, marker="D", ms=6, mfc="white",
+                             zorder=4, label=f"{run['label']}: mean of each quarter")
     if any(np.any(~_full(r["macro"])) for r in runs):
         fig.text(0.5, 0.005, "hollow markers: a run's shorter last sample", ha="center",
                  va="bottom", fontsize=7, color="#555555")

@@ -48,7 +48,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from figures import read_json  # noqa: E402
-from macro_figures import InputError, read_macro  # noqa: E402
+from macro_figures import InputError, diagram_quarter_indices, read_macro  # noqa: E402
 
 DEFAULT_MIN_RING_SPEED = 2.0  # m/s: a sample mean below this is taken as (quasi-)gridlock
 # the diagram's densest quarter keeps 90 % of the exits of its best quarter (D45)
@@ -114,14 +114,11 @@ def top_saturation_by(macro, full, column):
 
 
 def diagram_quarters(macro, full, column):
-    """mean exits of the four quarters of the `full` samples sorted by `column`
-    (ascending, ties in time order), cut at floor(j n / 4): the densest quarter is the
-    ceil(n / 4) samples with the highest counts. Empty quarters (n < 4) are left out."""
-    order = sorted(full, key=lambda i: (float(macro[column][i]), -i))
-    n = len(order)
-    cuts = [j * n // 4 for j in range(5)]
-    return [sum(float(macro["exited"][i]) for i in order[lo:hi]) / (hi - lo)
-            for lo, hi in zip(cuts, cuts[1:]) if hi > lo]
+    """mean exits of the four quarters of the `full` samples by `column`
+    (macro_figures.diagram_quarter_indices: ascending, ties in time order, cut at
+    floor(j n / 4)); empty quarters (n < 4) are left out."""
+    return [sum(float(macro["exited"][i]) for i in q) / len(q)
+            for q in diagram_quarter_indices(macro, full, column)]
 
 
 def saturation_by(macro, full, column):

@@ -86,6 +86,24 @@ class MacroFiguresTest(TempDirTestCase):
         # the busiest sample is the third (120-180 s); its busiest step is busy_t
         self.assertIn("busiest step t = 150.0 s (4 vehicles on the network)", r.stdout)
 
+    def test_fd_joins_the_means_of_the_diagram_quarters(self):
+        # D45: on the exits panel, one line through the four quarters (by the count at
+        # each sample's start) at their mean count and mean exits
+        sys.path.insert(0, os.path.join(ROOT, "scripts"))
+        import macro_figures
+        make_run(self.path("q"), [2, 8, 12, 20, 22, 30, 28, 35], [3, 9, 10, 20, 25, 24, 30, 26],
+                 [11.0, 9.0, 8.0, 7.0, 6.5, 6.0, 6.2, 5.5])
+        macro = macro_figures.read_macro(self.path("q", "macro.csv"))
+        fig = macro_figures.figure_fd([{"macro": macro, "label": "q"}])
+        lines = fig.axes[0].get_lines()
+        self.assertEqual(len(lines), 1)
+        # the fixture's starting count is round(mean count): quarters 2, 8 | 12, 20 |
+        # 22, 28 | 30, 35
+        xs, ys = lines[0].get_data()
+        self.assertEqual([round(x, 6) for x in xs], [5.0, 16.0, 25.0, 32.5])
+        self.assertEqual([round(y, 6) for y in ys], [6.0, 15.0, 27.5, 25.0])
+        self.assertEqual(len(fig.axes[1].get_lines()), 0)  # the flow panel has none
+
     def test_two_runs_overlay_and_one_snapshot_each(self):
         make_run(self.path("rot"), [2, 8, 12], [3, 9, 10], [11.0, 7.0, 5.5], busy_t=130.0)
         make_run(self.path("ent"), [3, 15, 30], [3, 6, 1], [10.0, 3.0, 0.4], entering=True,
