@@ -182,8 +182,9 @@ double crossed_corridor_curvature(double lo, double lo_clearance, double hi, dou
                                   double blend) {
   // D46: the nearer boundary alone would switch sides whenever the two clearances
   // cross, and a vehicle squeezed between two violated corridor bounds (e.g. its
-  // corridor line and a side neighbour) then steers lo, hi, lo, ... each step; a
-  // weight that falls smoothly with the clearance keeps the command continuous
+  // corridor line and a side neighbour) then steers lo, hi, lo, ... each step; with
+  // blend > 0 a weight that falls smoothly with the clearance keeps the command
+  // continuous (off by default: on the rush hour it left more corridor steps)
   if (blend <= 0.0) return lo_clearance <= hi_clearance ? lo : hi;
   // weights relative to the nearer bound: w = exp(-(g - g_min) / blend), in (0, 1]
   const double g_min = std::min(lo_clearance, hi_clearance);
