@@ -152,6 +152,11 @@ def measures(macro):
 SATURATIONS = ("saturation", "sat (mean)", "top (start)", "top (mean)")
 
 
+def at_least(value, target):
+    """a measured value meets its target (an unmeasured one, nan, does not)."""
+    return not math.isnan(value) and value >= target
+
+
 def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
              min_top_target=DEFAULT_MIN_TOP_SATURATION):
     if not os.path.isdir(run_dir):
@@ -166,11 +171,9 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
     if not safety_only:
         # every trip out, and each by its own destination
         checks["exited"] = s["exited"] == s["trips"] and s["wrong"] == 0
-        checks["min speed"] = not math.isnan(min_speed) and min_speed >= min_speed_target
-        checks["saturation"] = (not math.isnan(sat["saturation"])
-                                and sat["saturation"] >= min_sat_target)
-        checks["top (mean)"] = (not math.isnan(sat["top (mean)"])
-                                and sat["top (mean)"] >= min_top_target)
+        checks["min speed"] = at_least(min_speed, min_speed_target)
+        checks["saturation"] = at_least(sat["saturation"], min_sat_target)
+        checks["top (mean)"] = at_least(sat["top (mean)"], min_top_target)
     d = s["drain"]
     ended = str(d.get("ended_by", "?"))
     if ended == "empty" and isinstance(d.get("drain_time_s"), (int, float)):

@@ -523,16 +523,16 @@ TEST(Boundary, CrossedCorridorCurvatureIsContinuousWhereTheNearerBoundarySwitche
   const double lo = 0.10, hi = -0.13;  // 1/m, as measured on rush seed 1 (D46)
   for (double dg : {-0.02, -0.005, 0.005, 0.02}) {
     const double g_lo = -0.5 + dg, g_hi = -0.5 - dg;
-    const double blended = crossed_corridor_curvature(lo, g_lo, hi, g_hi, 0.5);
-    const double at_equal = crossed_corridor_curvature(lo, -0.5, hi, -0.5, 0.5);
+    const double blended = crossed_bound_curvature(lo, g_lo, hi, g_hi, 0.5);
+    const double at_equal = crossed_bound_curvature(lo, -0.5, hi, -0.5, 0.5);
     EXPECT_NEAR(at_equal, 0.5 * (lo + hi), 1e-15);
     EXPECT_LT(std::abs(blended - at_equal), 0.25 * (lo - hi) * 4.0 * std::abs(dg) / 0.5 + 1e-12)
         << dg;
-    EXPECT_EQ(crossed_corridor_curvature(lo, g_lo, hi, g_hi, 0.0), dg < 0.0 ? lo : hi) << dg;
+    EXPECT_EQ(crossed_bound_curvature(lo, g_lo, hi, g_hi, 0.0), dg < 0.0 ? lo : hi) << dg;
   }
   // 3 m apart (six blend lengths), the nearer boundary wins but for exp(-6) = 0.25 %
-  EXPECT_NEAR(crossed_corridor_curvature(lo, -2.0, hi, 1.0, 0.5), lo, 3e-3 * (lo - hi));
-  EXPECT_NEAR(crossed_corridor_curvature(lo, 1.0, hi, -2.0, 0.5), hi, 3e-3 * (lo - hi));
+  EXPECT_NEAR(crossed_bound_curvature(lo, -2.0, hi, 1.0, 0.5), lo, 3e-3 * (lo - hi));
+  EXPECT_NEAR(crossed_bound_curvature(lo, 1.0, hi, -2.0, 0.5), hi, 3e-3 * (lo - hi));
 }
 
 TEST(Boundary, CrossingHardAndSoftHardIntervalIsRespected) {

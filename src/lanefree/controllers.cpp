@@ -178,8 +178,8 @@ void tighten_hi(Bound& cur, double value, double clearance) {
 
 }  // namespace
 
-double crossed_corridor_curvature(double lo, double lo_clearance, double hi, double hi_clearance,
-                                  double blend) {
+double crossed_bound_curvature(double lo, double lo_clearance, double hi, double hi_clearance,
+                               double blend) {
   // D46: the nearer boundary alone would switch sides whenever the two clearances
   // cross, and a vehicle squeezed between two violated corridor bounds (e.g. its
   // corridor line and a side neighbour) then steers lo, hi, lo, ... each step; with
@@ -270,11 +270,8 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
   // note 11: crossing road-edge bounds: the nearer boundary wins
   if (lo_h.value > hi_h.value) {
     out.crossed_hard = true;
-    if (lo_h.clearance <= hi_h.clearance) {
-      hi_h.value = lo_h.value;
-    } else {
-      lo_h.value = hi_h.value;
-    }
+    lo_h.value = hi_h.value =
+        crossed_bound_curvature(lo_h.value, lo_h.clearance, hi_h.value, hi_h.clearance, 0.0);
   }
   // corridor bounds act inside the road-edge interval; crossing ones resolved the same way
   double lo = std::clamp(lo_s.value, lo_h.value, hi_h.value);
@@ -282,7 +279,7 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
   if (lo_s.value > hi_h.value || hi_s.value < lo_h.value) out.crossed_soft = true;
   if (lo > hi) {
     out.crossed_soft = true;
-    lo = hi = crossed_corridor_curvature(lo, lo_s.clearance, hi, hi_s.clearance, bp.crossed_blend);
+    lo = hi = crossed_bound_curvature(lo, lo_s.clearance, hi, hi_s.clearance, bp.crossed_blend);
   }
   out.lo = lo;
   out.hi = hi;

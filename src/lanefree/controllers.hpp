@@ -76,11 +76,12 @@ struct CurvatureBounds {
   bool crossed_soft = false;  // corridor bounds crossed or conflicted with road-edge ones
 };
 
-// D46: the curvature taken when two corridor bounds cross (lo > hi): their blend
-// with weights exp(-clearance / blend), clearances in m; blend 0: the bound of
-// the nearer boundary (the smaller clearance) alone.
-double crossed_corridor_curvature(double lo, double lo_clearance, double hi, double hi_clearance,
-                                  double blend);
+// The curvature taken when two bounds cross (lo > hi): with blend 0 the bound of
+// the nearer boundary (the smaller clearance) alone, as for road edges (note 11);
+// with blend > 0 (corridor bounds, boundary.crossed_blend, D46) their blend with
+// weights exp(-clearance / blend), clearances in m.
+double crossed_bound_curvature(double lo, double lo_clearance, double hi, double hi_clearance,
+                               double blend);
 
 // (29)/(33)/(34) lateral boundary controllers, one per constraint of `set`.
 CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const BoundaryParams& bp,

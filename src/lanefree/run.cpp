@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -21,19 +22,26 @@ namespace lanefree {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The counts of the physical bar, each under its summary.json key: all zero
+// for audit_passed. The one place these keys are spelled.
+std::array<std::pair<const char*, std::int64_t>, 8> bar_counts(const Audit& a) {
+  return {{{"collision_events", a.collision_events},
+           {"offroad_vehicle_steps", a.offroad_steps},
+           {"corridor_violation_vehicle_steps", a.corridor_violations},
+           {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
+           {"wrong_exits", a.wrong_exits},
+           {"missed_exits", a.missed_exits},
+           {"unfinished_trips", a.unfinished},
+           {"numerical_issues", a.numerical_issues}}};
+}
+
+}  // namespace
+
 std::vector<std::string> audit_failures(const Audit& a) {
-  const std::pair<const char*, std::int64_t> counts[] = {
-      {"collision_events", a.collision_events},
-      {"offroad_vehicle_steps", a.offroad_steps},
-      {"corridor_violation_vehicle_steps", a.corridor_violations},
-      {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
-      {"wrong_exits", a.wrong_exits},
-      {"missed_exits", a.missed_exits},
-      {"unfinished_trips", a.unfinished},
-      {"numerical_issues", a.numerical_issues},
-  };
   std::vector<std::string> failed;
-  for (const auto& [key, count] : counts)
+  for (const auto& [key, count] : bar_counts(a))
     if (count != 0) failed.emplace_back(key);
   return failed;
 }
@@ -43,16 +51,11 @@ bool audit_passed(const Audit& a) { return audit_failures(a).empty(); }
 nlohmann::json audit_to_json(const Audit& a) {
   nlohmann::json j;
   j["passed"] = audit_passed(a);
-  j["collision_events"] = a.collision_events;
+  for (const auto& [key, count] : bar_counts(a)) j[key] = count;
   j["collision_pair_steps"] = a.collision_steps;
   j["max_overlap_depth_m"] = a.max_overlap_depth;
   j["first_collision_step"] = a.first_collision_step;
-  j["offroad_vehicle_steps"] = a.offroad_steps;
   j["max_offroad_depth_m"] = a.max_offroad_depth;
-  j["corridor_violation_vehicle_steps"] = a.corridor_violations;
-  j["wrong_exits"] = a.wrong_exits;
-  j["missed_exits"] = a.missed_exits;
-  j["unfinished_trips"] = a.unfinished;
   j["not_released_trips"] = a.not_released;
   j["max_speed_mps"] = a.max_speed;
   j["min_speed_mps"] = std::isfinite(a.min_speed) ? a.min_speed : 0.0;
@@ -62,11 +65,9 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["boundary_active_vehicle_steps"] = a.boundary_active;
   j["bounds_crossed_vehicle_steps"] = a.bounds_crossed;
   j["stopped_in_step"] = a.stopped_in_step;
-  j["numerical_issues"] = a.numerical_issues;
   nlohmann::json dev;
   for (int p = 0; p < 5; ++p) dev[to_string(static_cast<Phase>(p))] = rad2deg(a.max_dev[p]);
   j["max_orientation_deviation_deg"] = dev;
-  j["orientation_beyond_theta_vehicle_steps"] = a.dev_beyond_theta;
   j["vehicle_steps"] = a.vehicle_steps;
   j["neighbor_pairs_evaluated"] = a.neighbor_pairs;
   j["neighbor_pairs_per_step"] = a.vehicle_steps > 0 ? static_cast<double>(a.neighbor_pairs) / static_cast<double>(a.vehicle_steps) : 0.0;
