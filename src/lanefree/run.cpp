@@ -26,9 +26,10 @@ namespace {
 
 // The counts of the physical bar, each under its summary.json key: all zero
 // for audit_passed. The one place these keys are spelled.
-std::array<std::pair<const char*, std::int64_t>, 8> bar_counts(const Audit& a) {
+std::array<std::pair<const char*, std::int64_t>, 9> bar_counts(const Audit& a) {
   return {{{"collision_events", a.collision_events},
            {"offroad_vehicle_steps", a.offroad_steps},
+           {"wrong_way_vehicle_steps", a.wrong_way_steps},
            {"corridor_violation_vehicle_steps", a.corridor_violations},
            {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
            {"wrong_exits", a.wrong_exits},

@@ -774,8 +774,11 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
   c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
   c.non_negative("corridor.exit_arc_width", p.corridor.exit_arc_width);
   c.positive("corridor.exit_arc_accel", p.corridor.exit_arc_accel);
-  c.require(p.corridor.exit_arc_radius >= p.vehicle.length &&
-                p.corridor.exit_arc_radius <= 0.25 * g.outer_radius,
+  // only a roundabout with a narrow exit uses the exit arc (D33)
+  bool narrow_exit = false;
+  for (const BranchDef& b : g.branches) narrow_exit |= b.exit_width < p.corridor.exit_arc_width;
+  c.require(!narrow_exit || (p.corridor.exit_arc_radius >= p.vehicle.length &&
+                             p.corridor.exit_arc_radius <= 0.25 * g.outer_radius),
             "corridor.exit_arc_radius", p.corridor.exit_arc_radius,
             fmt::format("a radius in [vehicle.length = {}, geometry.outer_radius / 4 = {}] m",
                         num(p.vehicle.length), num(0.25 * g.outer_radius)),

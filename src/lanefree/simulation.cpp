@@ -387,7 +387,6 @@ Simulation::Simulation(std::shared_ptr<const Model> model)
   SplitMix64 rng(P.simulation.seed);
   const auto& dem = sc.demand.vehicles;
   trips_.reserve(dem.size());
-  const double side = 0.5 * P.vehicle.width + P.boundary.margin + 0.05;
   for (size_t i = 0; i < dem.size(); ++i) {
     const VehicleDemand& vd = dem[i];
     const Branch& bo = model_->geometry.branch(vd.origin);
@@ -400,12 +399,9 @@ Simulation::Simulation(std::shared_ptr<const Model> model)
     const double u_lat = rng.uniform();
     t.alpha = P.corridor.alpha_min + (P.corridor.alpha_max - P.corridor.alpha_min) * rng.uniform();
     // release position and speed when not given (decisions.md D11)
-    // visible ODs start inside the part of the entry half from which the chord
-    // corridor can be reached without clipping the mouth corner (D11)
-    const Corridor& cor = model_->corridor(vd.origin, vd.destination);
-    const double lo = std::max(side, cor.entry_lateral_min);
-    const double hi = bo.entry_width - side - (cor.kind == OdKind::Visible ? kCornerRoom : 0.0);
-    const double drawn = P.release.random_lateral && hi > lo ? lo + (hi - lo) * u_lat : 0.5 * bo.entry_width;
+    const LateralRange lr = release_lateral_range(*model_, vd.origin, vd.destination);
+    const double drawn = P.release.random_lateral && lr.hi > lr.lo ? lr.lo + (lr.hi - lr.lo) * u_lat
+                                                                  : 0.5 * bo.entry_width;
     t.lateral = vd.lateral.value_or(drawn);
     t.speed = vd.speed.value_or(P.speed.v_star);
     trips_.push_back(t);
@@ -417,6 +413,17 @@ Simulation::Simulation(std::shared_ptr<const Model> model)
   });
   queues_.resize(static_cast<size_t>(model_->geometry.branch_count()));
   audit_.max_queue.assign(queues_.size(), 0);
+}
+
+LateralRange release_lateral_range(const Model& m, int origin, int destination) {
+  const Params& P = m.params();
+  const Branch& bo = m.geometry.branch(origin);
+  const double side = 0.5 * P.vehicle.width + P.boundary.margin + 0.05;
+  // visible ODs start inside the part of the entry half from which the chord
+  // corridor can be reached without clipping the mouth corner (D11)
+  const Corridor& cor = m.corridor(origin, destination);
+  return {std::max(side, cor.entry_lateral_min),
+          bo.entry_width - side - (cor.kind == OdKind::Visible ? kCornerRoom : 0.0)};
 }
 
 size_t Simulation::queued() const {
@@ -572,6 +579,12 @@ void Simulation::release() {
   }
 }
 
+bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v) {
+  if (v <= 0.0 || dot(p, p) > g.outer_radius() * g.outer_radius()) return false;
+  // (4): s is the heading's deviation from the counter-clockwise tangent
+  return std::cos(to_polar(p.x, p.y, theta).s) < 0.0;
+}
+
 bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {
   return norm(p) < g.outer_radius() && norm(pf) < g.outer_radius();
 }
@@ -695,6 +708,10 @@ void Simulation::audit_state() {
     if (!state_.in_corridor[i]) {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
+    }
+    if (wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i])) {
+      ++audit_.wrong_way_steps;
+      ++t.wrong_way_steps;
     }
     audit_.max_speed = std::max(audit_.max_speed, state_.v[i]);
     audit_.min_speed = std::min(audit_.min_speed, state_.v[i]);

@@ -72,6 +72,7 @@ struct Trip {
   int corridor_violations = 0;  // steps with the reference point outside the corridor
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
   int missed_exits = 0;         // times it passed its exit on the ring and went round again (D39)
+  int wrong_way_steps = 0;      // steps moving against the circulation on the ring
   bool lapping() const { return missed_exits > 0; }  // going round again (D39)
 };
 
@@ -110,6 +111,10 @@ struct Audit {
   double max_offroad_depth = 0.0;       // m
   std::int64_t corridor_violations = 0; // vehicle-steps with the reference point outside its corridor
   std::int64_t wrong_exits = 0;
+  // vehicle-steps moving against the circulation on the ring: the reference point
+  // inside the outer circle, v > 0 and the heading more than 90 deg from the
+  // counter-clockwise tangent (|s| > pi/2 in (4))
+  std::int64_t wrong_way_steps = 0;
   std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
   std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
   std::int64_t not_released = 0;
@@ -156,6 +161,11 @@ struct Row {
 std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
                                        double slow);
 
+// Wrong-way travel, a hard failure of the audit: a vehicle moving (v > 0) with its
+// reference point inside the outer circle and its heading more than 90 deg from
+// the counter-clockwise tangent.
+bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v);
+
 // D38: a vehicle in the exit-branch phase with both axles (reference point p and
 // front axle pf) inside the outer circle has turned back onto the ring (e.g. swerved
 // round by the braking-path guard at a mouth): it is handed back to the ring.
@@ -171,6 +181,16 @@ bool missed_exit(const Corridor& c, double progress);
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
 // slower traffic straight ahead of it, and never above what stops it 1 m behind
 // any vehicle of its half braking at F_min.
+// D11: the lateral positions (m from the median, inside the entry half) from which a
+// vehicle of OD (origin, destination) may start: its body and boundary margin inside
+// the half, and for a visible OD far enough from the median to reach its chord
+// corridor and far enough from the entry edge to turn right after the mouth corner.
+struct LateralRange {
+  double lo = 0.0;
+  double hi = 0.0;
+};
+LateralRange release_lateral_range(const Model& m, int origin, int destination);
+
 double release_speed(const WorldState& s, const Branch& b, Vec2 p, double lateral, double v_set,
                      const Params& P);
 
