@@ -30,7 +30,8 @@ const Roundabout& etoile() {
   return g;
 }
 Corridor corridor(int o, int d) {
-  return make_corridor(etoile(), o, d, etoile_scenario().params.corridor);
+  const Params& P = etoile_scenario().params;
+  return make_corridor(etoile(), o, d, P.corridor, body_offsets(etoile(), P.vehicle, P.boundary));
 }
 
 Vec2 polar_pt(double r, double phi_deg) { return r * unit(deg2rad(phi_deg)); }
@@ -194,7 +195,8 @@ TEST(CorridorContains, NextBranchLoopToANarrowExitMovesTheArcIn) {
   EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-9);
   CorridorParams off = etoile_scenario().params.corridor;
   off.next_branch_loop = false;
-  EXPECT_NEAR(make_corridor(g, 3, 4, off).arc_radius, 65.0, 1e-9);
+  const Params& P = etoile_scenario().params;
+  EXPECT_NEAR(make_corridor(g, 3, 4, off, body_offsets(g, P.vehicle, P.boundary)).arc_radius, 65.0, 1e-9);
 }
 
 TEST(CorridorContains, InvisibleApproachLine) {

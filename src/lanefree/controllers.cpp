@@ -210,6 +210,16 @@ bool ray_enters_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
   return grp.gate[0].clearance(x) >= 0.0 && grp.gate[1].clearance(x) >= 0.0;
 }
 
+// D47: is the front inside the mouth's band (both gate half-planes hold at it: the
+// exit half's lateral strip, carried along the axis into the ring) and heading
+// outward? Driving on, it leaves through the mouth, whatever the ray's angle.
+bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
+  if (grp.gate[0].clearance(q) < 0.0 || grp.gate[1].clearance(q) < 0.0) return false;
+  // the gate's edge normal n is the axis's left normal, so the axis is -perp(n)
+  const Vec2 axis = -1.0 * perp(grp.gate[0].nrm);
+  return dot(h, axis) > 0.0;
+}
+
 }  // namespace
 
 CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const BoundaryParams& bp,
@@ -222,7 +232,7 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
   Bound lo_h{-1e9, 1e9}, hi_h{1e9, 1e9}, lo_s{-1e9, 1e9}, hi_s{1e9, 1e9};
   for (int i = 0; i < set.group_count; ++i) {
     const ConstraintGroup& grp = set.groups[static_cast<size_t>(i)];
-    if (grp.gated && ray_enters_mouth(pf, h, grp)) continue;
+    if (grp.gated && (ray_enters_mouth(pf, h, grp) || front_in_mouth_band(pf, h, grp))) continue;
     // reflex corner: the member with the most clearance is the one that binds
     int best = 0;
     double gbest = grp.member[0].clearance(pf);

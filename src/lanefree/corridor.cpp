@@ -95,7 +95,15 @@ constexpr double kPieceWindow = 5.0 * kPi / 180.0;   // rad, overlap of adjacent
 
 }  // namespace
 
-Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp) {
+LateralRange release_lateral_limits(const Branch& b, const BodyOffsets& off, OdKind kind) {
+  // the body and its boundary margin inside the half, 5 cm to spare; a visible OD
+  // keeps kCornerRoom from the entry edge (D11)
+  const double side = off.line + 0.05;
+  return {side, b.entry_width - side - (kind == OdKind::Visible ? kCornerRoom : 0.0)};
+}
+
+Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp,
+                       const BodyOffsets& off) {
   Corridor c;
   c.origin = origin;
   c.destination = destination;
@@ -110,21 +118,31 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   c.phi_b = deg2rad(cp.phi_b_deg);
   // visible when the chord between the two left-most points clears the island
   const bool chord_clear = c.total < kPi && R * std::cos(0.5 * c.total) >= g.inner_radius();
-  if (is_next_branch(g, origin, destination)) {
+  // a short OD keeps outside an inner arc; it loops in to its exit where the loop
+  // from the entry's median point (the deepest of the loops from the entry half)
+  // lies outside the arc with kLoopRoom to spare and clear of the island (D37, D47)
+  auto short_od = [&] {
     c.kind = OdKind::NextBranch;
     c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
-    if (cp.next_branch_loop && has_exit_arc(g, destination, cp)) {
-      // D37: the loop from the entry's median point (the deepest of the loops from
-      // the entry half) lies outside the inner arc, with kLoopRoom to spare
-      const double deepest =
-          exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, destination), bd.angle);
-      c.arc_radius = std::max(g.inner_radius(), std::min(c.arc_radius, deepest - kLoopRoom));
-    }
-  } else if (chord_clear) {
+    if (!cp.next_branch_loop) return;
+    const double deepest =
+        exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, destination), bd.angle);
+    if (deepest - kLoopRoom < off.inner_radius) return;
+    c.loops = true;
+    c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
+  };
+  if (is_next_branch(g, origin, destination)) {
+    short_od();
+  } else if (chord_clear && cp.mouth_clearance / std::tan(0.5 * c.total) <=
+                                 release_lateral_limits(bo, off, OdKind::Visible).hi) {
     c.kind = OdKind::Visible;
     c.chord_nrm = unit(bo.angle + 0.5 * c.total);
     // the chord leaves lat * tan(total/2) of room at the mouth for a vehicle at lateral lat
-    c.entry_lateral_min = std::min(cp.mouth_clearance / std::tan(0.5 * c.total), bo.entry_width);
+    c.entry_lateral_min = cp.mouth_clearance / std::tan(0.5 * c.total);
+  } else if (chord_clear) {
+    // D47: the chord clears the island but leaves no room at the entry mouth for
+    // any lateral position of the entry half: a short OD, as a next-branch one
+    short_od();
   } else {
     c.kind = OdKind::Invisible;
     const double a_j = bd.angle - c.phi_b;
@@ -252,8 +270,13 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   } else if (zone == Zone::ExitBranch) {
     set.add(either(exit_edge, outer, true));
   } else if (near_entry && near_exit && c.origin != c.destination) {
-    // short OD: both mouths in range; the outer circle is left only through them
-    set.add(either(entry_edge, outer, true));
+    // short OD: both mouths in range; the outer circle is left only through them.
+    // The entry side is waived as the exit's is while the front heads out through
+    // the exit mouth (D47: else its outer circle turns a leaver back onto the ring)
+    ConstraintGroup entry_side = either(entry_edge, outer, true);
+    entry_side.gated = true;
+    entry_side.gate = {exit_edge, exit_median};
+    set.add(entry_side);
     set.add(mouth(exit_edge, outer, exit_median));
   } else if (near_entry) {
     set.add(either(entry_edge, outer, true));
@@ -274,7 +297,10 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     return set;
   }
   if (near_entry) set.add(single(entry_median, zone == Zone::EntryBranch));
-  if (zone == Zone::Ring && psi > c.total - kEntryWindow) set.add(single(exit_median, false));
+  // a looping OD's circle keeps clockwise of its mouth point by construction, and
+  // the median's line across the ring would cut the loop short (D47)
+  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops)
+    set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
   if (lapping) {
     // D39: round again on the whole ring; the OD's inner boundary starts at its entry

@@ -66,6 +66,15 @@ struct BoundarySet {
   void add_corner(CornerConstraint c) { corners[static_cast<size_t>(corner_count++)] = c; }
 };
 
+// The offsets that keep the whole body inside when the front point is bounded.
+struct BodyOffsets {
+  double line = 0.0;          // m, straight edges: w/2 + margin
+  double outer = 0.0;         // m, outer circle
+  double inner_radius = 0.0;  // m, the offset radius for the island (front-point form)
+  double margin = 0.0;
+  double width = 0.0;
+  double length = 0.0;
+};
 // Where a vehicle is, as far as the corridor is concerned.
 enum class Zone { EntryBranch, Ring, ExitBranch };
 
@@ -77,6 +86,7 @@ struct Corridor {
   double exit_total = 0.0;  // rad, from origin axis to the destination's exit aim point
   double phi_b = 0.0;       // rad, invisible ODs: start of the approach line before the exit axis
   double arc_radius = 0.0;  // m, next-branch ODs: inner arc
+  bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
@@ -95,7 +105,23 @@ struct Corridor {
   std::vector<Vec2> inner_polyline(const Roundabout& g, int samples_per_rad = 40) const;
 };
 
-Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp);
+// m from the entry edge kept at release by vehicles of visible ODs, which turn
+// right at once after the mouth corner (D11)
+inline constexpr double kCornerRoom = 1.0;
+
+// Lateral positions (m from the median) inside an entry half where a body of an
+// OD of `kind` may start: its side and boundary margin inside the half, and for a
+// visible OD kCornerRoom from the entry edge (D11).
+struct LateralRange {
+  double lo = 0.0;
+  double hi = 0.0;
+};
+LateralRange release_lateral_limits(const Branch& b, const BodyOffsets& off, OdKind kind);
+
+// The corridor of OD (origin, destination); `off` sizes the room a vehicle needs
+// at the entry mouth (a visible OD whose chord leaves none gets the arc, D47).
+Corridor make_corridor(const Roundabout& g, int origin, int destination, const CorridorParams& cp,
+                       const BodyOffsets& off);
 
 // D33: the centre of a branch's exit half on the outer circle (the mouth point m)
 // and the start of the quarter circle of radius rho that ends at m along the axis
@@ -104,15 +130,6 @@ Vec2 exit_arc_start(const Roundabout& g, int branch, double rho);
 // does the exit of `branch` take an exit arc (narrower than cp.exit_arc_width)?
 bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
 
-// The offsets that keep the whole body inside when the front point is bounded.
-struct BodyOffsets {
-  double line = 0.0;          // m, straight edges: w/2 + margin
-  double outer = 0.0;         // m, outer circle
-  double inner_radius = 0.0;  // m, the offset radius for the island (front-point form)
-  double margin = 0.0;
-  double width = 0.0;
-  double length = 0.0;
-};
 BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp);
 // offset radius the front point must keep from a circle of radius r that the body must stay outside
 double outside_circle_front_radius(double r, const BodyOffsets& o);

@@ -92,7 +92,10 @@ ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
 ExitLoopSample exit_loop_sample(Vec2 p, const ExitApproach& ea) {
   ExitLoopSample out;
   const Vec2 d = ea.mouth - p;
-  if (dot(d, ea.a) <= 0.0 || dot(d, ea.n) <= 0.0) return out;
+  // upstream of m (clockwise of it); D47: also beyond m along the axis, where the
+  // rear axle of a vehicle entering close beside its exit still is when the front
+  // reaches the ring (the circle then loops round by more than a half turn)
+  if (dot(d, ea.n) <= 0.0) return out;
   out.valid = true;
   out.heading = exit_arc_heading(p, ea.mouth, ea.theta_axis);
   out.radius = exit_arc_radius(p, ea.mouth, ea.theta_axis);

@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "lanefree/controllers.hpp"
+#include "lanefree/driver.hpp"
+#include "lanefree/model.hpp"
 #include "lanefree/corridor.hpp"
 #include "lanefree/density.hpp"
 #include "lanefree/geometry.hpp"
@@ -20,39 +22,6 @@
 #include "lanefree/spatial_grid.hpp"
 
 namespace lanefree {
-
-// Driving phases (docs/decisions.md D5). Phases only move forward, so a vehicle
-// cannot chatter between two controllers.
-enum class Phase : std::uint8_t { EntryBranch, RingEntering, Rotating, RingExiting, ExitBranch };
-const char* to_string(Phase p);
-
-// Immutable: what the world is.
-struct Model {
-  ScenarioDef scenario;
-  Roundabout geometry;
-  std::vector<Corridor> corridors;  // index origin * branch_count + destination
-  BodyOffsets offsets;
-  std::vector<Sector> sectors;  // per entrance, for rho_sec of (20)
-  // per exit branch: the exit arc of a narrow exit (active = false: (27) alone, D33)
-  struct ExitArc {
-    bool active = false;
-    ExitApproach approach;
-    double start_radius = 0.0;  // m, radius of the arc's start, the target of (27)
-    double start_lag = 0.0;     // rad, polar angle from the arc's start to the exit point
-  };
-  std::vector<ExitArc> exit_arcs;
-  double rho_max = 0.0;         // (18)
-  // m: beyond this front-to-front distance the potential (11) is below
-  // simulation.interaction_tolerance of its peak, and the pair is not evaluated
-  double interaction_cutoff = 0.0;
-  double extent = 0.0;  // m, half size of the square that holds the network
-
-  explicit Model(const ScenarioDef& def);
-  const Params& params() const { return scenario.params; }
-  const Corridor& corridor(int o, int d) const {
-    return corridors[static_cast<size_t>(o * geometry.branch_count() + d)];
-  }
-};
 
 // Cold per-trip record (one per vehicle of the demand).
 struct Trip {
@@ -185,10 +154,6 @@ bool missed_exit(const Corridor& c, double progress);
 // vehicle of OD (origin, destination) may start: its body and boundary margin inside
 // the half, and for a visible OD far enough from the median to reach its chord
 // corridor and far enough from the entry edge to turn right after the mouth corner.
-struct LateralRange {
-  double lo = 0.0;
-  double hi = 0.0;
-};
 LateralRange release_lateral_range(const Model& m, int origin, int destination);
 
 double release_speed(const WorldState& s, const Branch& b, Vec2 p, double lateral, double v_set,
