@@ -153,6 +153,7 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     if (dot(probe - c.approach_p0, nrm) < 0.0) nrm = -1.0 * nrm;
     c.approach_nrm = nrm;
   }
+  c.exit_arc = c.kind != OdKind::NextBranch && has_exit_arc(g, destination, cp);
   return c;
 }
 
@@ -297,9 +298,9 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     return set;
   }
   if (near_entry) set.add(single(entry_median, zone == Zone::EntryBranch));
-  // a looping OD's circle keeps clockwise of its mouth point by construction, and
-  // the median's line across the ring would cut the loop short (D47)
-  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops)
+  // a looping OD's circle and an exit arc keep clockwise of the mouth point by
+  // construction, and the median's line across the ring would cut them short (D47)
+  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops && !c.exit_arc)
     set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
   if (lapping) {
@@ -316,7 +317,11 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
       break;
     case OdKind::NextBranch:
       if (zone == Zone::EntryBranch) break;
-      set.add(single(circle(Constraint::Kind::OutsideCircle, c.arc_radius + m), false));
+      // the corridor bounds the reference point (the rear axle), which runs inside
+      // the front on a curve: the front keeps sqrt((arc + m)^2 + sigma^2), where the
+      // rear of a body tangent to the arc lies (D47)
+      set.add(single(circle(Constraint::Kind::OutsideCircle, std::hypot(c.arc_radius + m, off.length)),
+                     false));
       // the island bounds the body as for the other kinds, should the soft arc give way
       if (zone == Zone::Ring) set.add(single(island, true));
       break;

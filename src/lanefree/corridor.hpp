@@ -87,6 +87,7 @@ struct Corridor {
   double phi_b = 0.0;       // rad, invisible ODs: start of the approach line before the exit axis
   double arc_radius = 0.0;  // m, next-branch ODs: inner arc
   bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
+  bool exit_arc = false;    // reaches a narrow exit on the exit arc (D33)
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest

@@ -53,12 +53,14 @@ const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination, 
 
 }  // namespace
 
-double turn_braking_bound(double v, double v_turn, double distance, double F_min) {
-  // constant deceleration that brings v down to v_turn over `distance`, never
-  // below F_min (what the vehicle can do); no bound below the curve
+double turn_braking_bound(double v, double v_turn, double distance, double decel, double F_min) {
+  // the constant deceleration that brings v down to v_turn over `distance`, once
+  // it reaches `decel`; never below F_min (what the vehicle can do)
   if (v <= v_turn) return std::numeric_limits<double>::infinity();
   if (distance <= 0.0) return F_min;
-  return std::max(F_min, (v_turn * v_turn - v * v) / (2.0 * distance));
+  const double needed = (v * v - v_turn * v_turn) / (2.0 * distance);
+  if (needed < decel) return std::numeric_limits<double>::infinity();
+  return std::max(F_min, -needed);
 }
 
 // the line of the neighbour's side that faces the ego, offset by w/2 + margin
@@ -176,13 +178,23 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
       // D47: the entering NLFC tracks its desired speed at mu2 = 0.1 1/s, far too
       // slowly to make the cap: on the entry branch the vehicle also brakes on the
       // curve that reaches sqrt(a r) at the outer circle
-      if (!ring) F_turn = turn_braking_bound(ego.obs.v, std::sqrt(a * rr), to_ring, vp.F_min);
+      if (!ring)
+        F_turn = turn_braking_bound(ego.obs.v, std::sqrt(a * rr), to_ring, 0.0, vp.F_min);
       exit_arc = nullptr;
     }
   }
   if (exit_arc != nullptr) {
     const ExitApproach& ea = exit_arc->approach;
     const ExitArcSample arc = exit_arc_sample(p, ea);
+    // D47: the zone's cap below starts at `far` from the mouth point, where a vehicle
+    // at v* is too fast for it on a large ring; before the zone it brakes (at a/2
+    // once needed) on the curve that meets the cap at `far`
+    if (exit_arc_of(m, ego.origin, ego.destination, ego.lapping) != nullptr) {
+      const double a = P.corridor.exit_arc_accel;
+      const double v_far = std::sqrt(a * (P.corridor.exit_arc_radius + 2.0 * (ea.far - ea.near)));
+      F_turn = std::min(F_turn, turn_braking_bound(ego.obs.v, v_far, norm(ea.mouth - p) - ea.far,
+                                                   0.5 * a, vp.F_min));
+    }
     if (arc.in_zone) {
       const double a = P.corridor.exit_arc_accel;
       // a next-branch OD is not on the arc: it slows at a down to the speed of a

@@ -71,9 +71,10 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn);
 double ring_deviation(const Model& m, double alpha, int origin, int destination, bool lapping,
                       Vec2 p, double remaining);
 
-// D47: the acceleration (m/s^2) that brings speed v down to v_turn over `distance`
-// m at a constant rate, floored at F_min; +infinity when v <= v_turn already.
-double turn_braking_bound(double v, double v_turn, double distance, double F_min);
+// D47: a bound on the acceleration (m/s^2) ahead of a turn: once the constant
+// deceleration that brings speed v down to v_turn over `distance` m reaches
+// `decel`, that deceleration (floored at F_min); else +infinity (no bound).
+double turn_braking_bound(double v, double v_turn, double distance, double decel, double F_min);
 
 // Vehicles beside the ego become side boundaries for its boundary controllers
 // (a lateral complement of the longitudinal safety controller, decisions.md D16).

@@ -345,7 +345,8 @@ void Simulation::audit_state() {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
     }
-    if (wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i])) {
+    if (zone_of(state_.phase[i]) == Zone::Ring &&
+        wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i])) {
       ++audit_.wrong_way_steps;
       ++t.wrong_way_steps;
     }

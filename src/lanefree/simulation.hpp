@@ -80,9 +80,11 @@ struct Audit {
   double max_offroad_depth = 0.0;       // m
   std::int64_t corridor_violations = 0; // vehicle-steps with the reference point outside its corridor
   std::int64_t wrong_exits = 0;
-  // vehicle-steps moving against the circulation on the ring: the reference point
-  // inside the outer circle, v > 0 and the heading more than 90 deg from the
-  // counter-clockwise tangent (|s| > pi/2 in (4))
+  // vehicle-steps moving against the circulation on the ring: a vehicle in a ring
+  // phase with its reference point inside the outer circle, v > 0 and the heading
+  // more than 90 deg from the counter-clockwise tangent (|s| > pi/2 in (4)); a
+  // leaver already in its exit branch's phase may point a little clockwise of
+  // radial as it straightens along the axis, and is not counted
   std::int64_t wrong_way_steps = 0;
   std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
   std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
@@ -130,9 +132,9 @@ struct Row {
 std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
                                        double slow);
 
-// Wrong-way travel, a hard failure of the audit: a vehicle moving (v > 0) with its
-// reference point inside the outer circle and its heading more than 90 deg from
-// the counter-clockwise tangent.
+// Wrong-way travel, a hard failure of the audit (counted for vehicles in a ring
+// phase): moving (v > 0) with the reference point inside the outer circle and the
+// heading more than 90 deg from the counter-clockwise tangent.
 bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v);
 
 // D38: a vehicle in the exit-branch phase with both axles (reference point p and
