@@ -1,6 +1,6 @@
 // The real `lanefree` executable: exit codes, one-line error messages that name
 // file, line and key, the run directory and its files, determinism, atomic
-// replacement, --strict, and interruption by SIGINT.
+// replacement, --strict, interruption by SIGINT, and the supported envelope.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "envelope_cases.hpp"
 #include "temp_dir.hpp"
 
 #include <algorithm>
@@ -373,6 +374,30 @@ TEST_F(Cli, BadSeedOption) {
 TEST_F(Cli, DirectoryAsScenario) {
   fs::create_directories(dir_ / "adir.toml");
   expect_rejected({"run", "adir.toml", "--out", "out"}, {"adir.toml", "cannot"});
+}
+
+// ---------------------------------------------------------------------------
+// the supported envelope (docs/envelope.md)
+
+TEST_F(Cli, GeometryJustOutsideTheEnvelope) {
+  for (const auto& c : lanefree::testing::envelope_just_outside()) {
+    SCOPED_TRACE(c.what);
+    const std::string name = c.what + ".toml";
+    write_text(dir_ / name, c.text());
+    expect_rejected({"check", name},
+                    {c.position(name) + ": expected ", c.expected, ", got " + c.got});
+  }
+}
+
+TEST_F(Cli, GeometryAtTheBoundsOfTheEnvelope) {
+  for (const auto& c : lanefree::testing::envelope_at_bounds()) {
+    SCOPED_TRACE(c.what);
+    const std::string name = c.what + ".toml";
+    write_text(dir_ / name, c.text());
+    const Result r = run(dir_.path(), {"check", name});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_TRUE(contains(r.out, name + ": ok")) << r.out;
+  }
 }
 
 // ---------------------------------------------------------------------------

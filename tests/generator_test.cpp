@@ -74,5 +74,29 @@ TEST(Generator, EveryDrawIsInsideTheEnvelopeAndLoads) {
   EXPECT_GT(many, 10);
 }
 
+// the reasons docs/envelope.md gives for the bounds, in the default parameters' numbers
+TEST(Envelope, BoundsKeepTheirStatedReasons) {
+  const Envelope& e = kEnvelope;
+  const Params p;
+  // the narrowest half leaves about 1 m beside a body and its two margins
+  EXPECT_NEAR(e.half_width_min - (p.vehicle.width + 2.0 * p.boundary.margin), 1.1, 1e-9);
+  // the widest half has a mouth on the smallest outer circle
+  EXPECT_LT(e.half_width_max, e.inner_radius_min + e.ring_width_min);
+  // minimum-width mouths on the smallest outer circle: with the most branches,
+  // more than a vehicle length of outer circle is left between two mouths; with
+  // one branch more, less
+  const double r = e.inner_radius_min + e.ring_width_min;
+  const double span = mouth_span(r, e.half_width_min, e.half_width_min);
+  auto gap = [&](int n) { return r * (kTwoPi - n * span) / n; };
+  EXPECT_GT(gap(e.branches_max), p.vehicle.length);
+  EXPECT_LT(gap(e.branches_max + 1), p.vehicle.length);
+  // on the shortest branch a vehicle released at v* can stop before the stop line
+  const double to_line = e.length_min - p.vehicle.length - p.density.stop_line_margin;
+  EXPECT_GT(to_line, p.speed.v_star * p.speed.v_star / (2.0 * -p.vehicle.F_min));
+  // following the tightest inner circle takes under a third of the steering limit
+  EXPECT_LT(std::atan(p.vehicle.length / e.inner_radius_min),
+            deg2rad(p.vehicle.delta_max_deg) / 3.0);
+}
+
 }  // namespace
 }  // namespace lanefree

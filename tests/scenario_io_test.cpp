@@ -16,6 +16,8 @@
 #include <string_view>
 #include <vector>
 
+#include "envelope_cases.hpp"
+#include "lanefree/generator.hpp"
 #include "temp_dir.hpp"
 
 #if __has_include(<toml++/toml.hpp>)
@@ -27,17 +29,20 @@
 namespace lanefree {
 namespace {
 
-// two opposite branches: lines 1-9, so a snippet appended starts at line 10
+// three branches, the fewest the envelope allows: "A" at 0 deg, an unnamed one at
+// 120 deg and "B" at 240 deg, in lines 1-9, so a snippet appended starts at line 10,
+// inside branch 2 "B" (the radii are dotted keys so that the three fit in 9 lines;
+// a snippet before base() must therefore not open a table)
 std::string base() {
-  return "[geometry]\n"
-         "inner_radius = 46\n"
-         "outer_radius = 84\n"
+  return "geometry.inner_radius = 46\n"
+         "geometry.outer_radius = 84\n"
          "[[geometry.branches]]\n"
          "name = \"A\"\n"
-         "angle_deg = 0\n"
+         "[[geometry.branches]]\n"
+         "angle_deg = 120\n"
          "[[geometry.branches]]\n"
          "name = \"B\"\n"
-         "angle_deg = 180\n";
+         "angle_deg = 240\n";
 }
 
 std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
@@ -64,13 +69,20 @@ std::string etoile_path() { return std::string(LANEFREE_SOURCE_DIR) + "/scenario
 using lanefree::testing::read_text;
 
 TEST(ScenarioIo, MinimalFileGetsDefaults) {
-  const ScenarioDef d = parse_scenario("[[geometry.branches]]\n", "dir/minimal.toml");
+  // the fewest branches the envelope allows, each with only the angle that keeps
+  // the mouths apart
+  const std::string minimal =
+      "[[geometry.branches]]\n"
+      "[[geometry.branches]]\nangle_deg = 120\n"
+      "[[geometry.branches]]\nangle_deg = 240\n";
+  const ScenarioDef d = parse_scenario(minimal, "dir/minimal.toml");
   EXPECT_EQ(d.name, "minimal");
   EXPECT_EQ(d.source_path, "dir/minimal.toml");
   const Params defaults;
   EXPECT_EQ(d.geometry.inner_radius, GeometryDef{}.inner_radius);
   EXPECT_EQ(d.geometry.outer_radius, GeometryDef{}.outer_radius);
-  ASSERT_EQ(d.geometry.branches.size(), 1U);
+  ASSERT_EQ(d.geometry.branches.size(), 3U);
+  EXPECT_EQ(d.geometry.branches[0].angle_deg, 0.0);
   EXPECT_EQ(d.geometry.branches[0].length, 65.0);
   EXPECT_EQ(d.geometry.branches[0].entry_width, BranchDef{}.entry_width);
   EXPECT_EQ(d.params.simulation.dt, defaults.simulation.dt);
@@ -83,6 +95,9 @@ TEST(ScenarioIo, MinimalFileGetsDefaults) {
   EXPECT_TRUE(d.demand.vehicles.empty());
   // the resolved defaults are what the JSON shows
   EXPECT_EQ(scenario_to_json(d)["controller"]["circular"]["mu1"], defaults.circular.mu1);
+  // a single branch is the smallest file TOML-wise, and outside the envelope
+  expect_parts(error_of("[[geometry.branches]]\n"),
+               {"bad.toml:1:1: key 'geometry.branches': expected 3 to 16 branches", "got 1"});
 }
 
 TEST(ScenarioIo, FullFileReadsEverySection) {
@@ -100,6 +115,9 @@ length = 50
 [[geometry.branches]]
 name = "west"
 angle_deg = 180.0
+[[geometry.branches]]
+name = "north"
+angle_deg = 90
 [vehicle]
 length = 4
 width = 1.8
@@ -196,13 +214,15 @@ speed = 9.5
   EXPECT_EQ(d.name, "full");
   EXPECT_EQ(d.geometry.inner_radius, 40.0);
   EXPECT_EQ(d.geometry.outer_radius, 80.5);
-  ASSERT_EQ(d.geometry.branches.size(), 2U);
+  ASSERT_EQ(d.geometry.branches.size(), 3U);
   EXPECT_EQ(d.geometry.branches[0].name, "east");
   EXPECT_EQ(d.geometry.branches[0].entry_width, 8.0);
   EXPECT_EQ(d.geometry.branches[0].exit_width, 6.5);
   EXPECT_EQ(d.geometry.branches[0].length, 50.0);
   EXPECT_EQ(d.geometry.branches[1].angle_deg, 180.0);
   EXPECT_EQ(d.geometry.branches[1].length, 65.0);
+  EXPECT_EQ(d.geometry.branches[2].name, "north");
+  EXPECT_EQ(d.geometry.branches[2].angle_deg, 90.0);
   const Params& p = d.params;
   EXPECT_EQ(p.vehicle.length, 4.0);
   EXPECT_EQ(p.vehicle.width, 1.8);
@@ -289,7 +309,7 @@ speed = 9.5
   const auto j = scenario_to_json(d);
   EXPECT_EQ(j["name"], "full");
   EXPECT_EQ(j["source_path"], "full.toml");
-  EXPECT_EQ(j["geometry"]["branches"].size(), 2U);
+  EXPECT_EQ(j["geometry"]["branches"].size(), 3U);
   EXPECT_EQ(j["geometry"]["branches"][0]["exit_width"], 6.5);
   EXPECT_EQ(j["simulation"]["seed"], 42);
   EXPECT_EQ(j["controller"]["straight"]["exiting"]["Theta_deg"], 70.0);
@@ -312,7 +332,7 @@ TEST(ScenarioIo, UnknownKeysAnywhere) {
   expect_parts(error_of(base() + "[controller.sideways]\nmu1 = 3\n"),
                {"bad.toml:10:", "unknown key 'controller.sideways'", "straight, circular"});
   expect_parts(error_of(base() + "width = 3\n"),
-               {"bad.toml:10:1: unknown key 'geometry.branches[1].width'", "entry_width"});
+               {"bad.toml:10:1: unknown key 'geometry.branches[2].width'", "entry_width"});
   expect_parts(error_of(base() + "[[demand.vehicles]]\norigin = 0\ndestination = 1\ndelay = 2\n"),
                {"bad.toml:13:1: unknown key 'demand.vehicles[0].delay'", "expected"});
   expect_parts(error_of(base() + "[demand]\nod_matrix = 2\n"),
@@ -329,7 +349,7 @@ TEST(ScenarioIo, WrongTypes) {
   expect_parts(error_of(base() + "[simulation]\nstop_on_collision = 1\n"),
                {"bad.toml:11:21: key 'simulation.stop_on_collision': expected true or false"});
   expect_parts(error_of(base() + "vehicle = 3\n"),
-               {"bad.toml:10:", "key 'geometry.branches[1].vehicle'"});  // inside the branch
+               {"bad.toml:10:", "key 'geometry.branches[2].vehicle'"});  // inside the branch
   expect_parts(error_of("vehicle = 3\n" + base()),
                {"bad.toml:1:11: key 'vehicle': expected a table"});
   expect_parts(error_of("geometry = { branches = 3 }\n"),
@@ -337,14 +357,14 @@ TEST(ScenarioIo, WrongTypes) {
   expect_parts(error_of("geometry = { branches = [1] }\n"),
                {"key 'geometry.branches[0]': expected a table, got 1"});
   expect_parts(error_of(base() + "[[geometry.branches]]\nname = 3\n"),
-               {"bad.toml:11:8: key 'geometry.branches[2].name': expected a string, got 3"});
+               {"bad.toml:11:8: key 'geometry.branches[3].name': expected a string, got 3"});
   expect_parts(error_of("name = 3\n" + base()),
                {"bad.toml:1:8: key 'name': expected a string, got 3"});
   expect_parts(error_of(base() + "[speed]\nv_star = 1979-05-27\n"),
                {"bad.toml:11:10: key 'speed.v_star': expected a number, got a date"});
   expect_parts(error_of(base() + "[demand]\nvehicles = 3\n"),
                {"bad.toml:11:12: key 'demand.vehicles': expected an array of tables"});
-  expect_parts(error_of(base() + "demand = []\n"), {"key 'geometry.branches[1].demand'"});
+  expect_parts(error_of(base() + "demand = []\n"), {"key 'geometry.branches[2].demand'"});
   expect_parts(error_of("demand = []\n" + base()),
                {"bad.toml:1:10: key 'demand': expected a table"});
 }
@@ -355,7 +375,7 @@ TEST(ScenarioIo, NanAndInfRejected) {
                  {"bad.toml:11:6: key 'simulation.dt': expected a finite number"});
   }
   expect_parts(error_of(base() + "[[geometry.branches]]\nangle_deg = inf\n"),
-               {"bad.toml:11:13: key 'geometry.branches[2].angle_deg': expected a finite number"});
+               {"bad.toml:11:13: key 'geometry.branches[3].angle_deg': expected a finite number"});
 }
 
 // one key set to a bad value in a section appended after base()
@@ -490,41 +510,106 @@ TEST(ScenarioIo, ImpossibleGeometry) {
        "got 90"});
   expect_parts(error_of("[geometry]\ninner_radius = 84\n[[geometry.branches]]\n"),
                {"bad.toml:1:1: key 'geometry.inner_radius'", "expected a number <"});
-  expect_parts(error_of("[geometry]\ninner_radius = 0\n[[geometry.branches]]\n"),
-               {"bad.toml:2:16: key 'geometry.inner_radius': expected a number > 0"});
+  expect_parts(
+      error_of("[geometry]\ninner_radius = 0\n[[geometry.branches]]\n"),
+      {"bad.toml:2:16: key 'geometry.inner_radius': expected a number in [15, 150] m", "got 0"});
   expect_parts(error_of("[geometry]\nouter_radius = -5\n[[geometry.branches]]\n"),
                {"bad.toml:2:16: key 'geometry.outer_radius': expected a number > 0"});
   expect_parts(error_of("[geometry]\ninner_radius = 40\n"),
-               {"bad.toml:1:1: key 'geometry.branches': expected at least 1 branch", "got 0"});
-  expect_parts(error_of(""), {"bad.toml: key 'geometry.branches': expected at least 1 branch"});
+               {"bad.toml:1:1: key 'geometry.branches': expected 3 to 16 branches", "got 0"});
+  expect_parts(error_of(""), {"bad.toml: key 'geometry.branches': expected 3 to 16 branches"});
   expect_parts(error_of("[geometry]\nbranches = []\n"),
-               {"bad.toml:2:12: key 'geometry.branches': expected at least 1 branch"});
+               {"bad.toml:2:12: key 'geometry.branches': expected 3 to 16 branches"});
 
-  // a vehicle (1.7 m) plus two margins (0.1 m) does not fit in 1.9 m
-  expect_parts(error_of(base() + "entry_width = 1.9\n"),
-               {"bad.toml:10:15: key 'geometry.branches[1].entry_width'",
-                "expected a number > vehicle.width + 2*boundary.margin = 1.9", "got 1.9"});
-  expect_parts(error_of(base() + "exit_width = 1\n"),
-               {"bad.toml:10:14: key 'geometry.branches[1].exit_width'", "vehicle.width"});
+  // a vehicle 3.8 m wide plus two margins (0.1 m) does not fit in a 4 m half
+  expect_parts(error_of(base() + "entry_width = 4\n[vehicle]\nwidth = 3.8\n"),
+               {"bad.toml:10:15: key 'geometry.branches[2].entry_width'",
+                "expected a number > vehicle.width + 2*boundary.margin = 4", "got 4"});
+  expect_parts(error_of(base() + "exit_width = 3.5\n[vehicle]\nwidth = 3.5\n"),
+               {"bad.toml:10:14: key 'geometry.branches[2].exit_width'", "vehicle.width"});
+  // a half as wide as the outer radius has no mouth; the envelope's widest half
+  // is narrower than the smallest outer circle, so the envelope says it
   expect_parts(error_of(base() + "exit_width = 84\n"),
-               {"bad.toml:10:14: key 'geometry.branches[1].exit_width'",
-                "expected a number < geometry.outer_radius (84)"});
-  expect_parts(error_of(base() + "length = 0\n"),
-               {"bad.toml:10:10: key 'geometry.branches[1].length': expected a number > 0"});
+               {"bad.toml:10:14: key 'geometry.branches[2].exit_width'",
+                "expected a number in [3, 15] m", "got 84"});
+  expect_parts(
+      error_of(base() + "length = 0\n"),
+      {"bad.toml:10:10: key 'geometry.branches[2].length': expected a number >= 30 m", "got 0"});
   expect_parts(error_of(base() + "[[geometry.branches]]\nname = \"A\"\nangle_deg = 90\n"),
-               {"bad.toml:11:", "key 'geometry.branches[2].name'", "expected a name not used"});
+               {"bad.toml:11:", "key 'geometry.branches[3].name'", "expected a name not used"});
+}
+
+// the supported envelope (docs/envelope.md): every bound, exactly at it and just outside
+TEST(ScenarioIo, EnvelopeBoundsLoad) {
+  for (const auto& c : lanefree::testing::envelope_at_bounds()) {
+    SCOPED_TRACE(c.what);
+    EXPECT_NO_THROW(parse_scenario(c.text(), "ok.toml")) << c.text();
+  }
+  // the tightest corner: the most branches, all halves at the minimum, on the
+  // smallest ring. Its narrow exits need an exit arc radius of at most
+  // outer_radius / 4 = 6.75 m, below the fixed default of 8 m, hence the --set.
+  lanefree::testing::RingSpec corner;
+  corner.inner_radius = kEnvelope.inner_radius_min;
+  corner.outer_radius = kEnvelope.inner_radius_min + kEnvelope.ring_width_min;
+  corner.branches = kEnvelope.branches_max;
+  corner.entry_width = corner.exit_width = kEnvelope.half_width_min;
+  corner.length = kEnvelope.length_min;
+  const ScenarioDef d = parse_scenario(lanefree::testing::ring_toml(corner), "ok.toml",
+                                       {"corridor.exit_arc_radius=6"});
+  EXPECT_EQ(d.geometry.branches.size(), static_cast<std::size_t>(kEnvelope.branches_max));
+  // ring widths of exactly 12 m and 50 m whose radii, read as doubles, differ by
+  // a little less and a little more
+  lanefree::testing::RingSpec narrow;
+  narrow.inner_radius = 15.4;
+  narrow.outer_radius = 27.4;
+  ASSERT_LT(narrow.outer_radius - narrow.inner_radius, kEnvelope.ring_width_min);
+  EXPECT_NO_THROW(parse_scenario(lanefree::testing::ring_toml(narrow), "ok.toml"));
+  lanefree::testing::RingSpec wide;
+  wide.inner_radius = 15.4;
+  wide.outer_radius = 65.4;
+  ASSERT_GT(wide.outer_radius - wide.inner_radius, kEnvelope.ring_width_max);
+  EXPECT_NO_THROW(parse_scenario(lanefree::testing::ring_toml(wide), "ok.toml"));
+}
+
+TEST(ScenarioIo, EnvelopeBoundsJustOutside) {
+  for (const auto& c : lanefree::testing::envelope_just_outside()) {
+    SCOPED_TRACE(c.what);
+    const std::string msg = error_of(c.text());
+    expect_parts(msg, {c.position("bad.toml") + ": expected ", c.expected, "the supported envelope",
+                       ", got " + c.got});
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+  // a bound broken through a --set, or through the default of the other radius
+  expect_parts(
+      error_of(base(), {"geometry.inner_radius=10"}),
+      {"--set geometry.inner_radius: key 'geometry.inner_radius': expected a number in [15, 150] m",
+       "got 10"});
+  expect_parts(
+      error_of(base(), {"geometry.inner_radius=20"}),
+      {"--set geometry.inner_radius: key 'geometry.outer_radius': expected a number in [32, 70] m",
+       "geometry.inner_radius (20) + a ring width in [12, 50] m", "got 84"});
+  expect_parts(error_of("[geometry]\ninner_radius = 20\n" +
+                        base().substr(base().find("[[geometry.branches]]"))),
+               {"bad.toml:2:16: key 'geometry.outer_radius': expected a number in [32, 70] m",
+                "got 84 (the default)"});
+  expect_parts(error_of(base(), {"geometry.branches[1].length=10"}),
+               {"--set geometry.branches[1].length: key 'geometry.branches[1].length': expected a "
+                "number >= 30 m"});
 }
 
 TEST(ScenarioIo, OverlappingMouths) {
   // 7 m halves at R_out 84 span 4.78 deg each side: 9 deg apart overlaps
   std::string msg = error_of(base() + "[[geometry.branches]]\nname = \"C\"\nangle_deg = 9\n");
-  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[2]'",
-                     "expected a mouth that does not overlap", "branch 0 \"A\"", "branch 2 \"C\""});
+  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[3]'",
+                     "expected a mouth that does not overlap", "branch 0 \"A\"", "branch 3 \"C\""});
   // the wrap-around pair: 358 deg against 0 deg
   msg = error_of(base() + "[[geometry.branches]]\nangle_deg = 358\n");
-  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[2]'", "branch 0 \"A\"", "branch 2 "});
+  expect_parts(msg, {"bad.toml:10:1: key 'geometry.branches[3]'", "branch 0 \"A\"", "branch 3 "});
   // unnamed branches are named by index; equal angles mod 360 overlap
-  msg = error_of("[[geometry.branches]]\n[[geometry.branches]]\nangle_deg = 720\n");
+  msg = error_of(
+      "[[geometry.branches]]\n"
+      "[[geometry.branches]]\nangle_deg = 720\n"
+      "[[geometry.branches]]\nangle_deg = 180\n");
   expect_parts(msg, {"bad.toml:2:1: key 'geometry.branches[1]'", "mouth of branch 0,",
                      "got branch 1 spanning"});
   // 10 deg apart is clear
@@ -539,7 +624,7 @@ TEST(ScenarioIo, Demand) {
   const ScenarioDef d =
       parse_scenario(veh + "origin = \"B\"\ndestination = \"A\"\nlateral = 7\nspeed = 25\n", "ok");
   ASSERT_EQ(d.demand.vehicles.size(), 1U);
-  EXPECT_EQ(d.demand.vehicles[0].origin, 1);
+  EXPECT_EQ(d.demand.vehicles[0].origin, 2);
   EXPECT_EQ(d.demand.vehicles[0].destination, 0);
   EXPECT_EQ(d.demand.vehicles[0].release_time, 0.0);
 
@@ -547,9 +632,9 @@ TEST(ScenarioIo, Demand) {
                {"bad.toml:11:10: key 'demand.vehicles[0].origin'",
                 "expected a branch index or one of the branch names", "\"A\", \"B\"", "got \"C\""});
   expect_parts(
-      error_of(veh + "origin = 0\ndestination = 2\n"),
-      {"bad.toml:12:15: key 'demand.vehicles[0].destination': expected a branch index in [0, 1]",
-       "got 2"});
+      error_of(veh + "origin = 0\ndestination = 3\n"),
+      {"bad.toml:12:15: key 'demand.vehicles[0].destination': expected a branch index in [0, 2]",
+       "got 3"});
   expect_parts(error_of(veh + "origin = -1\ndestination = 0\n"),
                {"bad.toml:11:10: key 'demand.vehicles[0].origin'", "got -1"});
   expect_parts(
@@ -570,9 +655,10 @@ TEST(ScenarioIo, Demand) {
                {"bad.toml:13:9: key 'demand.vehicles[0].speed': expected a number in [0, "
                 "vehicle.v_max = 25]"});
   // unnamed branches: a name cannot match
-  expect_parts(
-      error_of("[[geometry.branches]]\n[[demand.vehicles]]\norigin = \"x\"\ndestination = 0\n"),
-      {"bad.toml:3:10: key 'demand.vehicles[0].origin'", "no branch has a name"});
+  expect_parts(error_of("[[geometry.branches]]\n[[geometry.branches]]\nangle_deg = 120\n"
+                        "[[geometry.branches]]\nangle_deg = 240\n"
+                        "[[demand.vehicles]]\norigin = \"x\"\ndestination = 0\n"),
+               {"bad.toml:7:10: key 'demand.vehicles[0].origin'", "no branch has a name"});
 }
 
 TEST(ScenarioIo, GeneratedDemand) {
@@ -600,7 +686,7 @@ TEST(ScenarioIo, GeneratedDemand) {
       parse_scenario(gen + "total = 30\nduration = 150\n", "ok", {"simulation.duration=50"})
           .params.simulation.duration,
       50.0);
-  EXPECT_DOUBLE_EQ(parse_scenario("[simulation]\nduration = 1e6\n" + base() +
+  EXPECT_DOUBLE_EQ(parse_scenario(base() + "[simulation]\nduration = 1e6\n" +
                                       "[demand.generate]\ntotal = 3\n"
                                       "duration = 10\ndrain_limit = 5\n",
                                   "ok")
@@ -612,7 +698,7 @@ TEST(ScenarioIo, GeneratedDemand) {
       parse_scenario(base() +
                          "[[demand.vehicles]]\norigin = 0\ndestination = 1\nrelease_time = "
                          "500\n[demand.generate]\ntotal = 4\n"
-                         "duration = 10\nmatrix = [[0, 1], [0, 0]]\n",
+                         "duration = 10\nmatrix = [[0, 1, 0], [0, 0, 0], [0, 0, 0]]\n",
                      "ok");
   ASSERT_EQ(both.demand.vehicles.size(), 5U);
   EXPECT_EQ(both.demand.explicit_count, 1U);
@@ -666,29 +752,30 @@ TEST(ScenarioIo, GeneratedDemandErrors) {
                {"bad.toml:13:11: key 'demand.generate.weights': expected \"width-product\"",
                 "got \"uniform\""});
   expect_parts(
-      error_of(gen + ok + "weights = \"width-product\"\nmatrix = [[1, 1], [1, 1]]\n"),
+      error_of(gen + ok +
+               "weights = \"width-product\"\nmatrix = [[1, 1, 1], [1, 1, 1], [1, 1, 1]]\n"),
       {"bad.toml:14:10: key 'demand.generate.matrix': expected either demand.generate.weights or "
        "demand.generate.matrix, not both"});
   // matrix shape and values
-  expect_parts(error_of(gen + ok + "matrix = [[1, 1]]\n"),
-               {"bad.toml:13:10: key 'demand.generate.matrix': expected 2 rows (one per origin "
+  expect_parts(error_of(gen + ok + "matrix = [[1, 1, 1]]\n"),
+               {"bad.toml:13:10: key 'demand.generate.matrix': expected 3 rows (one per origin "
                 "branch), got 1"});
-  expect_parts(error_of(gen + ok + "matrix = [[1, 1], [1]]\n"),
-               {"bad.toml:13:19: key 'demand.generate.matrix[1]': expected 2 numbers (one per "
+  expect_parts(error_of(gen + ok + "matrix = [[1, 1, 1], [1], [1, 1, 1]]\n"),
+               {"bad.toml:13:22: key 'demand.generate.matrix[1]': expected 3 numbers (one per "
                 "destination branch), "
                 "got 1"});
   expect_parts(
-      error_of(gen + ok + "matrix = [[1, -1], [1, 1]]\n"),
+      error_of(gen + ok + "matrix = [[1, -1, 1], [1, 1, 1], [1, 1, 1]]\n"),
       {"bad.toml:13:15: key 'demand.generate.matrix[0][1]': expected a number >= 0, got -1"});
-  expect_parts(error_of(gen + ok + "matrix = [[1, nan], [1, 1]]\n"),
+  expect_parts(error_of(gen + ok + "matrix = [[1, nan, 1], [1, 1, 1], [1, 1, 1]]\n"),
                {"key 'demand.generate.matrix[0][1]': expected a finite number"});
-  expect_parts(error_of(gen + ok + "matrix = [[1, \"x\"], [1, 1]]\n"),
+  expect_parts(error_of(gen + ok + "matrix = [[1, \"x\", 1], [1, 1, 1], [1, 1, 1]]\n"),
                {"key 'demand.generate.matrix[0][1]': expected a number, got \"x\""});
-  expect_parts(error_of(gen + ok + "matrix = [[0, 0], [0, 0]]\n"),
+  expect_parts(error_of(gen + ok + "matrix = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]\n"),
                {"bad.toml:13:10: key 'demand.generate.matrix': expected at least one weight > 0, "
                 "got all 0"});
   expect_parts(error_of(gen + ok + "matrix = 3\n"),
-               {"key 'demand.generate.matrix': expected an array of 2 rows"});
+               {"key 'demand.generate.matrix': expected an array of 3 rows"});
   // profile: one multiplier per interval, >= 0, not all 0
   expect_parts(error_of(gen + ok + "profile = [1]\n"),
                {"bad.toml:13:11: key 'demand.generate.profile': expected 2 multipliers (one per 60 "
@@ -753,7 +840,7 @@ TEST(ScenarioIo, OverridesApply) {
   const ScenarioDef f =
       parse_scenario(base() + "[[demand.vehicles]]\norigin = 0\ndestination = 0\n", "ok.toml",
                      {"demand.vehicles[0].origin=\"B\""});
-  EXPECT_EQ(f.demand.vehicles[0].origin, 1);
+  EXPECT_EQ(f.demand.vehicles[0].origin, 2);
 }
 
 TEST(ScenarioIo, OverrideErrorsNameTheSet) {

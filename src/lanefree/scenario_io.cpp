@@ -1,5 +1,6 @@
 // Scenario loading: TOML text -> overrides merged -> decoded (types, unknown
-// keys) -> validated (ranges, cross-field constraints, geometry) -> demand.
+// keys) -> validated (the supported envelope, ranges, cross-field constraints,
+// geometry) -> demand.
 // Every failure is one ScenarioError naming where, which key and what was
 // expected. Field names live once, in the *_fields lists below, shared by the
 // decoder and the JSON writer so the two cannot drift apart.
@@ -30,6 +31,7 @@
 #endif
 
 #include "lanefree/demand.hpp"
+#include "lanefree/generator.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/replay.hpp"
 
@@ -641,12 +643,69 @@ class Checker {
   const Context& ctx_;
 };
 
-void check_radii(const Checker& c, const GeometryDef& g) {
-  c.positive("geometry.inner_radius", g.inner_radius);
+// ---------------------------------------------------------------------------
+// the radii and the supported envelope (kEnvelope, docs/envelope.md): geometry
+// alone, before any parameter is checked against it
+
+constexpr std::string_view kEnvelopeNote = "the supported envelope, docs/envelope.md";
+
+// a ring width is a difference of two decimal numbers from the text: a width
+// written exactly at a bound may come out a few ulp short of it
+constexpr double kRingWidthSlack = 1e-9;  // m
+
+// the mouth of a widest half exists on the smallest outer circle, so the
+// loader needs no check of half width against outer_radius of its own
+static_assert(kEnvelope.half_width_max < kEnvelope.inner_radius_min + kEnvelope.ring_width_min);
+
+void check_envelope(const Context& ctx, const Checker& c, const GeometryDef& g) {
+  const Envelope& env = kEnvelope;
+  c.require(g.inner_radius >= env.inner_radius_min && g.inner_radius <= env.inner_radius_max,
+            "geometry.inner_radius", g.inner_radius,
+            fmt::format("a number in [{}, {}] m ({})", num(env.inner_radius_min),
+                        num(env.inner_radius_max), kEnvelopeNote));
   c.positive("geometry.outer_radius", g.outer_radius);
   c.require(g.inner_radius < g.outer_radius, "geometry.inner_radius", g.inner_radius,
             fmt::format("a number < geometry.outer_radius ({})", num(g.outer_radius)),
             {"geometry", "geometry.inner_radius", "geometry.outer_radius"});
+  const double ring_width = g.outer_radius - g.inner_radius;
+  c.require(ring_width >= env.ring_width_min - kRingWidthSlack &&
+                ring_width <= env.ring_width_max + kRingWidthSlack,
+            "geometry.outer_radius", g.outer_radius,
+            fmt::format("a number in [{}, {}] m: geometry.inner_radius ({}) + a ring width in "
+                        "[{}, {}] m ({})",
+                        num(g.inner_radius + env.ring_width_min),
+                        num(g.inner_radius + env.ring_width_max), num(g.inner_radius),
+                        num(env.ring_width_min), num(env.ring_width_max), kEnvelopeNote),
+            {"geometry.outer_radius", "geometry.inner_radius", "geometry"});
+
+  const auto& bs = g.branches;
+  const auto n = static_cast<std::int64_t>(bs.size());
+  if (n < env.branches_min || n > env.branches_max) {
+    // too many: the first branch beyond the envelope
+    std::vector<std::string> where = {"geometry.branches", "geometry"};
+    if (n > env.branches_max)
+      where.insert(where.begin(),
+                   index_key("geometry.branches", static_cast<std::size_t>(env.branches_max)));
+    ctx.fail(ctx.where_any(where),
+             fmt::format("key 'geometry.branches': expected {} to {} branches "
+                         "([[geometry.branches]], {}), got {}",
+                         env.branches_min, env.branches_max, kEnvelopeNote, n));
+  }
+  for (std::size_t i = 0; i < bs.size(); ++i) {
+    const std::string k = index_key("geometry.branches", i);
+    const BranchDef& b = bs[i];
+    for (const auto& [field, width] :
+         {std::pair{"entry_width", b.entry_width}, std::pair{"exit_width", b.exit_width}}) {
+      const std::string wk = fmt::format("{}.{}", k, field);
+      c.require(width >= env.half_width_min && width <= env.half_width_max, wk, width,
+                fmt::format("a number in [{}, {}] m ({})", num(env.half_width_min),
+                            num(env.half_width_max), kEnvelopeNote),
+                {wk, k});
+    }
+    c.require(b.length >= env.length_min, k + ".length", b.length,
+              fmt::format("a number >= {} m ({})", num(env.length_min), kEnvelopeNote),
+              {k + ".length", k});
+  }
 }
 
 void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
@@ -809,10 +868,6 @@ double wrap_deg(double a) {
 
 void check_branches(const Context& ctx, const Checker& c, const GeometryDef& g, const Params& p) {
   const auto& bs = g.branches;
-  if (bs.empty()) {
-    ctx.fail(ctx.where_any({"geometry.branches", "geometry"}),
-             "key 'geometry.branches': expected at least 1 branch ([[geometry.branches]]), got 0");
-  }
   const double min_width = p.vehicle.width + 2.0 * p.boundary.margin;
   const double r_out = g.outer_radius;
   for (std::size_t i = 0; i < bs.size(); ++i) {
@@ -827,12 +882,7 @@ void check_branches(const Context& ctx, const Checker& c, const GeometryDef& g, 
               "a number > vehicle.width + 2*boundary.margin = {} (a vehicle must fit in the half)",
               num(min_width)),
           {wk, k, "vehicle.width", "boundary.margin"});
-      c.require(
-          width < r_out, wk, width,
-          fmt::format("a number < geometry.outer_radius ({}) so that the mouth exists", num(r_out)),
-          {wk, k, "geometry.outer_radius"});
     }
-    c.positive(k + ".length", b.length);
     if (!b.name.empty()) {
       for (std::size_t j = 0; j < i; ++j) {
         if (bs[j].name == b.name) {
@@ -1075,7 +1125,7 @@ ScenarioDef decode(const toml::table& root, Context& ctx, const std::string& sou
   r.finish();
 
   const Checker c(ctx);
-  check_radii(c, def.geometry);
+  check_envelope(ctx, c, def.geometry);
   check_params(c, def.params, def.geometry);
   check_branches(ctx, c, def.geometry, def.params);
   read_demand(ctx, demand, def.geometry, def.params, def.demand);
