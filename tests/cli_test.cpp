@@ -1,6 +1,7 @@
 // The real `lanefree` executable: exit codes, one-line error messages that name
 // file, line and key, the run directory and its files, determinism, atomic
-// replacement, --strict, interruption by SIGINT, and the supported envelope.
+// replacement, --strict, interruption by SIGINT, the supported envelope, and
+// `lanefree generate`.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -233,6 +234,7 @@ TEST_F(Cli, VersionHelpAndUsage) {
   EXPECT_EQ(r.rc, 0);
   EXPECT_TRUE(contains(r.out, "run")) << r.out;
   EXPECT_TRUE(contains(r.out, "check")) << r.out;
+  EXPECT_TRUE(contains(r.out, "generate")) << r.out;
 
   r = run(dir_.path(), {"run"});
   EXPECT_EQ(r.rc, 2);
@@ -244,8 +246,12 @@ TEST_F(Cli, VersionHelpAndUsage) {
   r = run(dir_.path(), {"run", "x.toml", "--no-such-option"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_FALSE(fs::exists(dir_ / "runs"));
+  // a command line CLI11 rejects is one message too
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  EXPECT_TRUE(r.err.rfind("error: ", 0) == 0) << r.err;
+  EXPECT_TRUE(contains(r.err, "--no-such-option")) << r.err;
 
-  // a command-line value CLI11 cannot convert (its message has a second, "Run with --help" line)
+  // a seed that is not a number
   r = run(dir_.path(), {"run", "x.toml", "--seed", "abc"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_TRUE(contains(r.err, "--seed")) << r.err;
@@ -398,6 +404,123 @@ TEST_F(Cli, GeometryAtTheBoundsOfTheEnvelope) {
     EXPECT_EQ(r.rc, 0) << r.err;
     EXPECT_TRUE(contains(r.out, name + ": ok")) << r.out;
   }
+}
+
+// ---------------------------------------------------------------------------
+// lanefree generate
+
+// the names in dir
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST_F(Cli, GenerateHelp) {
+  const Result r = run(dir_.path(), {"generate", "--help"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  for (const char* opt :
+       {"--seed N", "--out FILE", "--name NAME", "--demand VEH_PER_MIN", "--duration S"})
+    EXPECT_TRUE(contains(r.out, opt)) << opt << " missing in:\n" << r.out;
+  EXPECT_TRUE(names_in(dir_.path()).empty());
+}
+
+TEST_F(Cli, GenerateToStandardOutputLoads) {
+  const Result r = run(dir_.path(), {"generate", "--seed", "3"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_TRUE(names_in(dir_.path()).empty()) << "generate without --out wrote a file";
+  EXPECT_EQ(r.out.rfind("# A generated roundabout (lanefree generate --seed 3).", 0), 0U) << r.out;
+  EXPECT_FALSE(contains(r.out, "[demand")) << "no --demand, no demand";
+  write_text(dir_ / "g.toml", r.out);
+  const Result c = run(dir_.path(), {"check", "g.toml"});
+  EXPECT_EQ(c.rc, 0) << c.err;
+  EXPECT_TRUE(contains(c.out, "scenario 'generated-3'")) << c.out;
+  EXPECT_TRUE(contains(c.out, "vehicles 0")) << c.out;
+  // seed 1 when none is given
+  const Result d = run(dir_.path(), {"generate"});
+  ASSERT_EQ(d.rc, 0) << d.err;
+  EXPECT_EQ(d.out, run(dir_.path(), {"generate", "--seed", "1"}).out);
+  EXPECT_TRUE(contains(d.out, "name = \"generated-1\"")) << d.out;
+}
+
+TEST_F(Cli, GenerateOutWritesAFileThatLoads) {
+  write_text(dir_ / "g.toml", "an older file, to be replaced\n");
+  const Result r = run(dir_.path(), {"generate", "--seed", "5", "--out", "g.toml", "--name", "five",
+                                     "--demand", "20", "--duration", "300"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_TRUE(contains(r.out, "g.toml: scenario 'five'")) << r.out;
+  EXPECT_EQ(names_in(dir_.path()), std::vector<std::string>{"g.toml"})
+      << "a temporary file was left behind";
+  const Result c = run(dir_.path(), {"check", "g.toml"});
+  EXPECT_EQ(c.rc, 0) << c.err;
+  EXPECT_TRUE(contains(c.out, "scenario 'five'")) << c.out;
+  // 20 vehicles a minute for 300 s
+  EXPECT_TRUE(contains(c.out, "vehicles 100")) << c.out;
+  EXPECT_TRUE(contains(c.out, "generated 100 of them over 300 s")) << c.out;
+  // --demand alone releases over 1200 s
+  ASSERT_EQ(run(dir_.path(), {"generate", "--seed", "5", "--out", "h.toml", "--demand", "3"}).rc,
+            0);
+  const Result h = run(dir_.path(), {"check", "h.toml"});
+  EXPECT_EQ(h.rc, 0) << h.err;
+  EXPECT_TRUE(contains(h.out, "generated 60 of them over 1200 s")) << h.out;
+}
+
+TEST_F(Cli, GenerateSameSeedSameBytes) {
+  const Result a = run(dir_.path(), {"generate", "--seed", "7"});
+  const Result b = run(dir_.path(), {"generate", "--seed", "7"});
+  ASSERT_EQ(a.rc, 0) << a.err;
+  ASSERT_EQ(b.rc, 0) << b.err;
+  EXPECT_TRUE(a.out == b.out);
+  ASSERT_EQ(run(dir_.path(), {"generate", "--seed", "7", "--out", "seven.toml"}).rc, 0);
+  EXPECT_TRUE(read_text(dir_ / "seven.toml") == a.out) << "the file differs from standard output";
+  const Result c = run(dir_.path(), {"generate", "--seed", "8"});
+  ASSERT_EQ(c.rc, 0) << c.err;
+  EXPECT_NE(a.out, c.out);
+}
+
+TEST_F(Cli, GenerateBadArgumentsWriteNothing) {
+  write_text(dir_ / "keep.toml", "kept\n");
+  // one message, exit 2, nothing on standard output, no file, the existing file kept
+  auto expect_bad = [&](std::vector<std::string> args, const std::string& part) {
+    SCOPED_TRACE(part);
+    for (const char* out : {"g.toml", "keep.toml", ""}) {
+      std::vector<std::string> a = {"generate"};
+      if (*out != '\0') a.insert(a.end(), {"--out", out});
+      a.insert(a.end(), args.begin(), args.end());
+      const Result r = run(dir_.path(), a);
+      EXPECT_EQ(r.rc, 2) << r.err;
+      EXPECT_EQ(count_lines(r.err), 1) << r.err;
+      EXPECT_TRUE(r.err.rfind("error: ", 0) == 0) << r.err;
+      EXPECT_TRUE(contains(r.err, part)) << r.err;
+      EXPECT_TRUE(r.out.empty()) << r.out;
+      EXPECT_EQ(names_in(dir_.path()), std::vector<std::string>{"keep.toml"});
+      EXPECT_EQ(read_text(dir_ / "keep.toml"), "kept\n");
+    }
+  };
+  for (const char* seed :
+       {"-1", "abc", "1.5", "", "+3", "0x10", "9223372036854775808", "99999999999999999999"})
+    expect_bad({"--seed", seed}, "--seed");
+  expect_bad({"--seed"}, "--seed");  // no value (last on the line)
+  expect_bad({"--demand", "fast"}, "--demand");
+  expect_bad({"--demand", "-1"}, "--demand");
+  expect_bad({"--demand", "1e9"}, "--demand");
+  expect_bad({"--duration", "600"}, "--duration");
+  expect_bad({"--demand", "10", "--duration", "0"}, "--duration");
+  expect_bad({"--demand", "10", "--duration", "1e9"}, "--duration");
+  expect_bad({"--demand", "nan"}, "--demand");
+  expect_bad({"--name", "a\"b"}, "--name");
+  expect_bad({"--name", ""}, "--name");
+  expect_bad({"--no-such-option"}, "--no-such-option");
+  // a place that cannot hold the file
+  const Result r = run(dir_.path(), {"generate", "--out", "nowhere/g.toml"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_TRUE(contains(r.err, "--out")) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "nowhere"));
+  EXPECT_EQ(run(dir_.path(), {"generate", "--out", "."}).rc, 2);
+  EXPECT_EQ(names_in(dir_.path()), std::vector<std::string>{"keep.toml"});
 }
 
 // ---------------------------------------------------------------------------

@@ -1,11 +1,16 @@
-// lanefree command-line interface: run, check, replay.
+// lanefree command-line interface: run, check, replay, generate.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <charconv>
+#include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,6 +19,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "lanefree/generator.hpp"
 #include "lanefree/replay.hpp"
 #include "lanefree/run.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -65,12 +71,122 @@ void print_audit(const lanefree::RunResult& r, const std::string& out_dir, bool 
              out_dir, replay ? " replay.html" : "");
 }
 
+// A whole number in [0, max] written in decimal digits only
+std::optional<std::uint64_t> parse_count(const std::string& s, std::uint64_t max) {
+  std::uint64_t v = 0;
+  const char* end = s.data() + s.size();
+  const auto [p, ec] = std::from_chars(s.data(), end, v);
+  if (s.empty() || s.front() == '+' || ec != std::errc() || p != end || v > max)
+    return std::nullopt;
+  return v;
+}
+
+// A finite decimal number, nothing after it
+std::optional<double> parse_number(const std::string& s) {
+  double v = 0.0;
+  const char* end = s.data() + s.size();
+  const auto [p, ec] = std::from_chars(s.data(), end, v);
+  if (s.empty() || ec != std::errc() || p != end || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+struct GenerateArgs {
+  std::string seed = "1";
+  std::string out;
+  std::optional<std::string> name;
+  std::optional<std::string> demand;
+  std::optional<std::string> duration;
+};
+
+// `lanefree generate`: every argument is checked before anything is written
+int run_generate(const GenerateArgs& a) {
+  auto bad = [](const std::string& what) {
+    std::cerr << "error: " << what << "\n";
+    return kExitBadInput;
+  };
+  // the range of simulation.seed, so that the same number can be given to `run --seed`
+  constexpr auto kSeedMax = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
+  const std::optional<std::uint64_t> seed = parse_count(a.seed, kSeedMax);
+  if (!seed)
+    return bad(fmt::format("--seed: expected an integer in [0, {}], got {}", kSeedMax, a.seed));
+  const std::string name = a.name.value_or(fmt::format("generated-{}", *seed));
+  const bool name_ok = !name.empty() && std::none_of(name.begin(), name.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u < 0x20U || u == 0x7FU || c == '"' || c == '\\';
+  });
+  if (!name_ok)
+    return bad(fmt::format(
+        "--name: expected a non-empty name without quotes, backslashes or control characters, "
+        "got \"{}\"",
+        name));
+  double demand = 0.0;
+  if (a.demand) {
+    const std::optional<double> d = parse_number(*a.demand);
+    if (!d || *d < 0.0)
+      return bad(
+          fmt::format("--demand: expected vehicles a minute, a number >= 0, got {}", *a.demand));
+    demand = *d;
+  }
+  double duration = 0.0;
+  if (a.duration) {
+    if (demand <= 0.0) return bad("--duration: expected only with a --demand > 0, got no demand");
+    // at most a day: the generated demand is cut into 60 s intervals, one entry each
+    constexpr double kMaxDuration = 86400.0;
+    const std::optional<double> d = parse_number(*a.duration);
+    if (!d || *d <= 0.0 || *d > kMaxDuration)
+      return bad(fmt::format("--duration: expected s, a number in (0, {}], got {}", kMaxDuration,
+                             *a.duration));
+    duration = *d;
+  } else if (demand > 0.0) {
+    duration = 1200.0;
+  }
+  // the loader's bound on demand.generate.total, which is this rounded
+  constexpr double kMaxVehicles = 1e6;
+  const double vehicles = demand * duration / 60.0;
+  if (vehicles >= kMaxVehicles + 0.5)
+    return bad(fmt::format(
+        "--demand: expected at most {} vehicles in all (--demand x --duration / 60 s), got {:.0f}",
+        kMaxVehicles, vehicles));
+  if (!a.out.empty()) {
+    const std::filesystem::path out(a.out);
+    const std::filesystem::path dir =
+        out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec) || std::filesystem::is_directory(out, ec) ||
+        !out.has_filename())
+      return bad(fmt::format("--out: expected a file in an existing directory, got {}", a.out));
+  }
+
+  const lanefree::GeometryDef g = lanefree::generate_roundabout(*seed);
+  const std::string text = lanefree::roundabout_toml(name, g, *seed, demand, duration);
+  if (a.out.empty()) {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return 0;
+  }
+  try {
+    lanefree::write_file_atomically(a.out, text);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 1;
+  }
+  // the radii as the file holds them (roundabout_toml writes them to 0.1 m)
+  fmt::print("{}: scenario '{}': {} branches, ring {:.1f} m to {:.1f} m{}\n", a.out, name,
+             g.branches.size(), g.inner_radius, g.outer_radius,
+             demand > 0.0 ? fmt::format(", {} vehicles a minute for {} s", demand, duration)
+                          : std::string());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"lanefree: automated vehicles on lane-free roundabouts (Naderi, Papageorgiou et al.)"};
   app.set_version_flag("--version", std::string("lanefree ") + lanefree::kVersion);
   app.require_subcommand(1);
+  // a bad command line is one line on stderr, like every other bad input
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    return fmt::format("error: {} (see --help)\n", e.what());
+  });
 
   std::string scenario_path;
   std::string out_dir;
@@ -108,6 +224,29 @@ int main(int argc, char** argv) {
       "--interval", replay_interval,
       "s between frames, a multiple of dt (default: the run's output.replay_interval)");
 
+  GenerateArgs gen;
+  auto* generate = app.add_subcommand(
+      "generate",
+      "write a roundabout drawn from a seed inside the supported envelope (docs/envelope.md)");
+  generate
+      ->add_option("--seed", gen.seed,
+                   "seed of the draw, an integer >= 0 (default 1): same seed, same file")
+      ->type_name("N");
+  generate->add_option("--out", gen.out, "scenario file to write (default: standard output)")
+      ->type_name("FILE");
+  generate->add_option("--name", gen.name, "scenario name (default generated-<seed>)")
+      ->type_name("NAME");
+  generate
+      ->add_option(
+          "--demand", gen.demand,
+          "add a generated demand of this many vehicles a minute, OD weights entry width x exit "
+          "width (default 0: no demand)")
+      ->type_name("VEH_PER_MIN");
+  generate
+      ->add_option("--duration", gen.duration,
+                   "s over which the --demand is released (default 1200)")
+      ->type_name("S");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -137,6 +276,8 @@ int main(int argc, char** argv) {
       return kExitBadInput;
     }
   }
+
+  if (generate->parsed()) return run_generate(gen);
 
   if (replay->parsed()) {
     const std::string out = replay_out.empty()

@@ -1,7 +1,6 @@
 #include "lanefree/replay.hpp"
 
 #include <fmt/format.h>
-#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -14,6 +13,7 @@
 #include <map>
 #include <sstream>
 
+#include "lanefree/run.hpp"  // write_file_atomically
 #include "lanefree/version.hpp"
 
 namespace lanefree {
@@ -462,26 +462,6 @@ void read_trajectories(const fs::path& path, std::size_t trips, ReplayRecorder& 
   }
 }
 
-void write_atomically(const fs::path& out, const std::string& text) {
-  const fs::path tmp = out.string() + fmt::format(".partial-{}", ::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error("cannot write " + out.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, out, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + out.string());
-  }
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -690,7 +670,7 @@ ReplayStats write_replay(const fs::path& run_dir, const fs::path& out,
   read_trajectories(run_dir / "trajectories.csv", info.trips.size(), rec);
   if (fs::exists(run_dir / "macro.csv", ec)) info.macro = read_macro_csv(run_dir / "macro.csv");
   const std::string html = replay_html(info, rec);
-  write_atomically(out, html);
+  write_file_atomically(out, html);
   return {rec.frame_count(), rec.vehicle_frames(), html.size()};
 }
 

@@ -200,6 +200,27 @@ class StagedDir {
 
 }  // namespace
 
+void write_file_atomically(const fs::path& out, const std::string& text) {
+  // a temporary file beside the final one, so that the rename stays on one file system
+  const fs::path tmp = out.string() + fmt::format(".partial-{}", ::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw std::runtime_error("cannot write " + out.string());
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, out, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + out.string());
+  }
+}
+
 RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   auto model = std::make_shared<const Model>(scenario);

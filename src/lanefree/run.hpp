@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -46,6 +47,11 @@ std::vector<std::string> audit_failures(const Audit& a);
 // Runs the scenario; on success the run directory holds complete files, on
 // failure or cancellation nothing is left under out_dir (a previous run there is kept).
 RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& options);
+
+// Writes text to out whole or not at all: a temporary file in out's directory,
+// renamed onto out (std::runtime_error "cannot write OUT" on failure, with the
+// temporary removed and a previous out kept).
+void write_file_atomically(const std::filesystem::path& out, const std::string& text);
 
 nlohmann::json audit_to_json(const Audit& a);
 nlohmann::json geometry_to_json(const ScenarioDef& scenario);
