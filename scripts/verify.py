@@ -9,9 +9,19 @@ Usage:
 Reads summary.json and macro.csv (docs/outputs.md) of each run and prints one row
 per run:
 
-    collisions   audit.collision_events                          target 0 (every run)
-    offroad      audit.offroad_vehicle_steps                     target 0 (every run)
-    exited       exited / trips, none by a wrong branch          target all
+    audit        summary.json's verdict, audit.passed, as `lanefree run` prints it:
+                 PASSED when every hard count (audit.hard: collision_events,
+                 offroad_vehicle_steps, wrong_way_vehicle_steps, wrong_exits,
+                 unfinished_trips, numerical_issues) is 0, else FAILED and the keys
+                 of the non-zero ones                            target PASSED
+    soft         the non-zero soft counts (audit.soft): corridor (reference point
+                 outside its corridor, vehicle-steps), Theta (orientation beyond
+                 its phase's Theta, vehicle-steps), missed (exits missed and gone
+                 round for); "0" when none. Reported only: they never fail the verdict
+    collisions   audit.collision_events (part of the verdict; shown for reading)
+    offroad      audit.offroad_vehicle_steps (part of the verdict)
+    exited       exited / trips, "(n wrong)" when n left by another branch than
+                 their destination (part of the verdict)
     min speed    lowest sample mean_speed among the samples with a vehicle on the
                  ring (m/s)                                      target >= --min-ring-speed
     saturation   the diagram's densest quarter against its best quarter: the full-length
@@ -30,11 +40,17 @@ per run:
     top (mean)   the same with the densest quarter by on_roundabout: the issue's example
                  measure read literally       target >= --min-top-saturation
     capacity     mean exits of the best quarter, per hour (veh/h; reported only)
-    ended        how the run ended: empty (+ drain time after the last release),
-                 drain_limit, duration or collision (reported only)
+    ended        how the run ended (summary.json drain.ended_by): "empty +N s" (every
+                 trip out, N s after the last release), or "drain_limit", "duration" or
+                 "collision" and ": N on the road, M queued" (the vehicles left behind,
+                 drain.on_network_at_end and queued_at_end); reported only
 
+The verdict is read from summary.json, not recomputed, so the table's audit column
+is the line `lanefree run` printed for the same run. A run is held to the audit
+verdict and to the three traffic targets (min speed, saturation, top (mean)).
 Runs given with --safety-only (e.g. the entering-priority run, where the paper
-itself shows a quasi-gridlock) are held to the two safety targets only.
+itself shows a quasi-gridlock and trips are left unfinished by design) are held to
+collisions and offroad only; their audit column still shows the verdict.
 
 Exit status: 0 when every target holds (or with --report), 1 when one fails,
 2 on bad input (one message naming the file).
@@ -63,29 +79,73 @@ def fail(msg):
     sys.exit(2)
 
 
+HARD_KEYS = ("collision_events", "offroad_vehicle_steps", "wrong_way_vehicle_steps",
+             "wrong_exits", "unfinished_trips", "numerical_issues")
+# the soft counts and their short names in the table's soft column
+SOFT_KEYS = (("corridor_violation_vehicle_steps", "corridor"),
+             ("orientation_beyond_theta_vehicle_steps", "Theta"),
+             ("missed_exits", "missed"))
+
+
 def read_summary(path):
     doc = read_json(path, "the summary.json of a lanefree run")
     try:
         audit = doc["audit"]
+        hard, soft = audit["hard"], audit["soft"]
+        if not isinstance(audit["passed"], bool) or not isinstance(hard, dict) \
+                or not isinstance(soft, dict):
+            raise TypeError("passed, hard, soft")
         out = {
+            # the verdict as lanefree wrote it: every hard count 0
+            "passed": audit["passed"],
+            "hard": {k: int(hard[k]) for k in HARD_KEYS},
+            "soft": {k: int(soft[k]) for k, _ in SOFT_KEYS},
             "collisions": int(audit["collision_events"]),
             "offroad": int(audit["offroad_vehicle_steps"]),
             "trips": int(doc["trips"]),
             "exited": int(doc["exited"]),
-            # out, but by another branch than their destination (absent: none)
-            "wrong": int(audit.get("wrong_exits", 0)),
+            # out, but by another branch than their destination
+            "wrong": int(audit["wrong_exits"]),
             "scenario": str(doc.get("scenario", "")),
             "seed": doc.get("seed"),
             "drain": doc.get("drain") or {},
         }
     except (KeyError, TypeError, ValueError) as e:
-        raise InputError(f"{path}: missing or bad key {e} (expected audit.collision_events, "
-                         "audit.offroad_vehicle_steps, trips, exited)") from None
+        raise InputError(f"{path}: missing or bad key {e} (expected audit.passed, audit.hard "
+                         f"and audit.soft with their counts, audit.collision_events, "
+                         f"audit.offroad_vehicle_steps, audit.wrong_exits, trips, exited; a "
+                         f"run written before the audit had hard and soft counts must be "
+                         f"run again)") from None
     try:
         out["entering_priority"] = bool(doc["parameters"]["policy"]["entering_priority"])
     except (KeyError, TypeError):
         out["entering_priority"] = None
     return out
+
+
+def audit_cell(s):
+    """the verdict as lanefree prints it: PASSED, or FAILED and the hard keys at fault."""
+    if s["passed"]:
+        return "PASSED"
+    return "FAILED (" + ", ".join(k for k in HARD_KEYS if s["hard"][k]) + ")"
+
+
+def soft_cell(s):
+    found = [f"{name} {s['soft'][k]}" for k, name in SOFT_KEYS if s["soft"][k]]
+    return ", ".join(found) if found else "0"
+
+
+def ended_cell(drain):
+    """how the run ended: 'empty +N s', or the reason and the vehicles left behind."""
+    ended = str(drain.get("ended_by", "?"))
+    if ended == "empty":
+        if isinstance(drain.get("drain_time_s"), (int, float)):
+            ended += f" +{drain['drain_time_s']:.0f} s"
+        return ended
+    road, queued = (drain.get(k) for k in ("on_network_at_end", "queued_at_end"))
+    if isinstance(road, int) and isinstance(queued, int):
+        ended += f": {road} on the road, {queued} queued"
+    return ended
 
 
 def quarter_mean(values):
@@ -164,30 +224,27 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
     s = read_summary(os.path.join(run_dir, "summary.json"))
     macro = read_macro(os.path.join(run_dir, "macro.csv"))
     min_speed, capacity, sat = measures(macro)
-    checks = {
-        "collisions": s["collisions"] == 0,
-        "offroad": s["offroad"] == 0,
-    }
-    if not safety_only:
-        # every trip out, and each by its own destination
-        checks["exited"] = s["exited"] == s["trips"] and s["wrong"] == 0
-        checks["min speed"] = at_least(min_speed, min_speed_target)
-        checks["saturation"] = at_least(sat["saturation"], min_sat_target)
-        checks["top (mean)"] = at_least(sat["top (mean)"], min_top_target)
-    d = s["drain"]
-    ended = str(d.get("ended_by", "?"))
-    if ended == "empty" and isinstance(d.get("drain_time_s"), (int, float)):
-        ended += f" +{d['drain_time_s']:.0f} s"
+    if safety_only:
+        checks = {"collisions": s["collisions"] == 0, "offroad": s["offroad"] == 0}
+    else:
+        # the audit's verdict (every trip out by its own destination, no collision,
+        # no body off the road, ...), as summary.json holds it
+        checks = {"audit": s["passed"],
+                  "min speed": at_least(min_speed, min_speed_target),
+                  "saturation": at_least(sat["saturation"], min_sat_target),
+                  "top (mean)": at_least(sat["top (mean)"], min_top_target)}
     policy = {True: "entering", False: "rotating", None: "?"}[s["entering_priority"]]
     row = {
         "run": os.path.basename(os.path.normpath(run_dir)),
         "policy": policy + (" (safety only)" if safety_only else ""),
+        "audit": audit_cell(s),
+        "soft": soft_cell(s),
         "collisions": str(s["collisions"]),
         "offroad": str(s["offroad"]),
         "exited": f"{s['exited']}/{s['trips']}" + (f" ({s['wrong']} wrong)" if s["wrong"] else ""),
         "min speed": "-" if math.isnan(min_speed) else f"{min_speed:.2f}",
         "capacity": "-" if math.isnan(capacity) else f"{capacity:.0f}",
-        "ended": ended,
+        "ended": ended_cell(s["drain"]),
         "checks": checks,
     }
     # three decimals: a 0.897 must not read as the 0.90 it misses
@@ -195,8 +252,8 @@ def evaluate(run_dir, safety_only, min_speed_target, min_sat_target,
     return row
 
 
-COLUMNS = ["run", "policy", "collisions", "offroad", "exited", "min speed", *SATURATIONS,
-           "capacity", "ended", "result"]
+COLUMNS = ["run", "policy", "audit", "soft", "collisions", "offroad", "exited", "min speed",
+           *SATURATIONS, "capacity", "ended", "result"]
 
 
 def table(rows):
@@ -205,8 +262,8 @@ def table(rows):
         failed = [k for k, ok in r["checks"].items() if not ok]
         r = dict(r, result="PASS" if not failed else "FAIL: " + ", ".join(failed))
         cells.append([r[c] for c in COLUMNS])
-    heads = ["run", "policy", "collisions", "offroad", "exited", "min v (m/s)", *SATURATIONS,
-             "capacity (veh/h)", "ended", "result"]
+    heads = ["run", "policy", "audit", "soft", "collisions", "offroad", "exited", "min v (m/s)",
+             *SATURATIONS, "capacity (veh/h)", "ended", "result"]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
     out = ["  ".join(h.ljust(w) for h, w in zip(heads, widths)).rstrip(),
            "  ".join("-" * w for w in widths)]
@@ -250,9 +307,10 @@ def main(argv=None):
         fail(str(e))
     print(table(rows))
     failed = [r["run"] for r in rows if not all(r["checks"].values())]
-    print(f"targets: collisions 0, offroad 0, all exited by their destinations, min ring speed >= "
-          f"{args.min_ring_speed:g} m/s, saturation >= {args.min_saturation:g}, "
-          f"top (mean) >= {args.min_top_saturation:g} "
+    print(f"targets: audit PASSED (every hard count 0: no collision, no body off the road, "
+          f"no wrong-way travel, all out by their destinations, no numerical issue; soft "
+          f"counts are reported only), min ring speed >= {args.min_ring_speed:g} m/s, "
+          f"saturation >= {args.min_saturation:g}, top (mean) >= {args.min_top_saturation:g} "
           f"(safety-only runs: collisions and offroad)")
     if failed:
         print(f"{len(failed)} of {len(rows)} runs miss a target: {', '.join(failed)}")

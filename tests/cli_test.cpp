@@ -628,21 +628,41 @@ TEST_F(Cli, OutWithTrailingSlash) {
 
 TEST_F(Cli, StrictReturns3OnlyWhenTheAuditFails) {
   write_text(dir_ / "small.toml", small_scenario(geometry_));
-  // 5 s: no trip can finish, so the audit fails
-  Result r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--strict", "--set", "simulation.duration=5"});
+  // 5 s: no trip can finish, a hard count, so the verdict fails
+  Result r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--strict", "--set",
+                               "simulation.duration=5"});
   EXPECT_EQ(r.rc, 3) << r.err;
-  // the audit line names the counts that failed it, as summary.json spells them
-  EXPECT_TRUE(contains(r.out, "audit: FAILED (unfinished_trips)")) << r.out;
+  // the audit line names the hard counts that failed it, as summary.json spells them
+  EXPECT_TRUE(contains(r.out, "audit: FAILED (hard: unfinished_trips 3)\n")) << r.out;
   // the run directory is still written, and says why
-  const auto sum = nlohmann::json::parse(read_text(dir_ / "short" / "summary.json"));
+  auto sum = nlohmann::json::parse(read_text(dir_ / "short" / "summary.json"));
   EXPECT_FALSE(sum.at("audit").at("passed").get<bool>());
   EXPECT_EQ(sum.at("audit").at("unfinished_trips").get<int>(), 3);
+  EXPECT_EQ(sum.at("audit").at("hard").at("unfinished_trips").get<int>(), 3);
 
   r = run(dir_.path(), {"run", "small.toml", "--out", "short", "--quiet", "--set", "simulation.duration=5"});
   EXPECT_EQ(r.rc, 0) << "without --strict a failed audit is not an error";
 
-  r = run(dir_.path(), {"run", "small.toml", "--out", "full", "--strict", "--quiet"});
+  r = run(dir_.path(), {"run", "small.toml", "--out", "full", "--strict"});
   EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "audit: PASSED\n")) << r.out;
+
+  // a soft count alone (the exiting phase's Theta at 5 deg: the leavers turn out
+  // of the ring beyond it) is reported and leaves the verdict passed
+  r = run(dir_.path(), {"run", "small.toml", "--out", "soft", "--strict", "--set",
+                        "controller.straight.exiting.Theta_deg=5"});
+  EXPECT_EQ(r.rc, 0) << r.out << r.err;
+  sum = nlohmann::json::parse(read_text(dir_ / "soft" / "summary.json"));
+  const auto& audit = sum.at("audit");
+  EXPECT_TRUE(audit.at("passed").get<bool>()) << audit.dump(1);
+  const auto steps = audit.at("soft").at("orientation_beyond_theta_vehicle_steps").get<int>();
+  EXPECT_GT(steps, 0);
+  EXPECT_EQ(audit.at("orientation_beyond_theta_vehicle_steps").get<int>(), steps);
+  for (const auto& [key, count] : audit.at("hard").items()) EXPECT_EQ(count.get<int>(), 0) << key;
+  EXPECT_EQ(audit.at("hard").size(), 6U);
+  EXPECT_TRUE(contains(r.out, "audit: PASSED (soft: orientation beyond Theta " +
+                                  std::to_string(steps) + " vehicle-steps)\n"))
+      << r.out;
   EXPECT_TRUE(leftovers(dir_.path()).empty());
 }
 

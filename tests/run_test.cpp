@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -69,36 +70,96 @@ ScenarioDef short_rush(int total, double window, double drain,
   return load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-rush.toml", o);
 }
 
-TEST(AuditPassed, EachCountOfTheBarFailsItAndIsNamed) {
+// the Audit member behind each summary.json key of the two levels
+const std::map<std::string, std::int64_t Audit::*> kMember = {
+    {"collision_events", &Audit::collision_events},
+    {"offroad_vehicle_steps", &Audit::offroad_steps},
+    {"wrong_way_vehicle_steps", &Audit::wrong_way_steps},
+    {"wrong_exits", &Audit::wrong_exits},
+    {"unfinished_trips", &Audit::unfinished},
+    {"numerical_issues", &Audit::numerical_issues},
+    {"corridor_violation_vehicle_steps", &Audit::corridor_violations},
+    {"orientation_beyond_theta_vehicle_steps", &Audit::dev_beyond_theta},
+    {"missed_exits", &Audit::missed_exits}};
+
+void set_count(Audit& a, const std::string& key, std::int64_t n) { a.*kMember.at(key) = n; }
+
+const std::vector<std::string> kHard = {"collision_events",        "offroad_vehicle_steps",
+                                        "wrong_way_vehicle_steps", "wrong_exits",
+                                        "unfinished_trips",        "numerical_issues"};
+const std::vector<std::string> kSoft = {"corridor_violation_vehicle_steps",
+                                        "orientation_beyond_theta_vehicle_steps", "missed_exits"};
+
+TEST(AuditPassed, EachHardCountAloneFailsTheVerdictAndIsNamed) {
+  const Audit clean;
+  EXPECT_TRUE(audit_passed(clean));
+  EXPECT_TRUE(audit_failures(clean).empty());
+  EXPECT_EQ(audit_line(clean), "audit: PASSED");
+  // the levels hold exactly these keys, in this order
+  std::vector<std::string> hard, soft;
+  for (const AuditCount& c : hard_counts(clean)) hard.emplace_back(c.key);
+  for (const AuditCount& c : soft_counts(clean)) soft.emplace_back(c.key);
+  EXPECT_EQ(hard, kHard);
+  EXPECT_EQ(soft, kSoft);
+
+  for (const std::string& key : kHard) {
+    SCOPED_TRACE(key);
+    Audit a;
+    set_count(a, key, 2);
+    EXPECT_FALSE(audit_passed(a));
+    EXPECT_EQ(audit_failures(a), std::vector<std::string>{key});
+    EXPECT_TRUE(audit_soft_findings(a).empty());
+    EXPECT_EQ(audit_line(a), "audit: FAILED (hard: " + key + " 2)");
+    const nlohmann::json j = audit_to_json(a);
+    EXPECT_FALSE(j.at("passed").get<bool>());
+    EXPECT_EQ(j.at(key).get<std::int64_t>(), 2) << "the old per-count key stays";
+    EXPECT_EQ(j.at("hard").at(key).get<std::int64_t>(), 2);
+    EXPECT_EQ(j.at("hard").size(), kHard.size());
+    for (const std::string& s : kSoft) EXPECT_EQ(j.at("soft").at(s).get<std::int64_t>(), 0) << s;
+  }
+}
+
+TEST(AuditPassed, EachSoftCountAloneLeavesItPassedAndIsReported) {
+  for (const std::string& key : kSoft) {
+    SCOPED_TRACE(key);
+    Audit a;
+    set_count(a, key, 5);
+    EXPECT_TRUE(audit_passed(a));
+    EXPECT_TRUE(audit_failures(a).empty());
+    EXPECT_EQ(audit_soft_findings(a), std::vector<std::string>{key});
+    const nlohmann::json j = audit_to_json(a);
+    EXPECT_TRUE(j.at("passed").get<bool>());
+    EXPECT_EQ(j.at(key).get<std::int64_t>(), 5);
+    EXPECT_EQ(j.at("soft").at(key).get<std::int64_t>(), 5);
+    EXPECT_EQ(j.at("soft").size(), kSoft.size());
+    for (const std::string& h : kHard) EXPECT_EQ(j.at("hard").at(h).get<std::int64_t>(), 0) << h;
+  }
   Audit a;
-  EXPECT_TRUE(audit_passed(a));
-  EXPECT_TRUE(audit_failures(a).empty());
-  // counted but not part of the bar: limit hits, safety and boundary activity
-  a.accel_limit_hits = 5;
-  a.safety_active = 7;
-  a.boundary_active = 3;
-  EXPECT_TRUE(audit_passed(a));
-  a.corridor_violations = 4;
-  a.dev_beyond_theta = 12;
-  EXPECT_FALSE(audit_passed(a));
-  EXPECT_EQ(audit_failures(a),
-            (std::vector<std::string>{"corridor_violation_vehicle_steps",
-                                      "orientation_beyond_theta_vehicle_steps"}));
-  // the names are the keys of summary.json's audit, which holds the counts
-  const nlohmann::json j = audit_to_json(a);
-  for (const std::string& key : audit_failures(a))
-    EXPECT_NE(j.at(key).get<std::int64_t>(), 0) << key;
-  EXPECT_FALSE(j.at("passed").get<bool>());
-  Audit b;
-  b.collision_events = 1;
-  b.offroad_steps = 1;
-  b.wrong_exits = 1;
-  b.missed_exits = 1;
-  b.unfinished = 1;
-  b.numerical_issues = 1;
-  EXPECT_EQ(audit_failures(b).size(), 6U);
-  for (const std::string& key : audit_failures(b))
-    EXPECT_EQ(audit_to_json(b).at(key).get<std::int64_t>(), 1) << key;
+  a.corridor_violations = 12;
+  EXPECT_EQ(audit_line(a), "audit: PASSED (soft: corridor 12 vehicle-steps)");
+  a.dev_beyond_theta = 3;
+  EXPECT_EQ(audit_line(a),
+            "audit: PASSED (soft: corridor 12, orientation beyond Theta 3 vehicle-steps)");
+  a.missed_exits = 1;
+  EXPECT_EQ(audit_line(a),
+            "audit: PASSED (soft: corridor 12, orientation beyond Theta 3 vehicle-steps, missed "
+            "exits 1)");
+  // with a hard count as well: FAILED, the hard counts first
+  a.collision_events = 1;
+  a.unfinished = 4;
+  EXPECT_EQ(audit_line(a),
+            "audit: FAILED (hard: collision_events 1, unfinished_trips 4; soft: corridor 12, "
+            "orientation beyond Theta 3 vehicle-steps, missed exits 1)");
+  EXPECT_EQ(audit_failures(a), (std::vector<std::string>{"collision_events", "unfinished_trips"}));
+  // counted but on neither level: limit hits, safety and boundary activity, not released
+  Audit d;
+  d.accel_limit_hits = 5;
+  d.safety_active = 7;
+  d.boundary_active = 3;
+  d.bounds_crossed = 2;
+  d.collision_steps = 9;  // pair-steps go with collision_events, not on their own
+  EXPECT_TRUE(audit_passed(d));
+  EXPECT_EQ(audit_line(d), "audit: PASSED");
 }
 
 TEST(RunMacro, ShortRushHourBooksAndTrajectoriesAgree) {

@@ -12,7 +12,6 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include "lanefree/replay.hpp"
 #include "lanefree/run.hpp"
@@ -31,18 +30,16 @@ constexpr int kExitAuditFailed = 3;
 
 void print_audit(const lanefree::RunResult& r, const std::string& out_dir, bool replay) {
   const lanefree::Audit& a = r.audit;
-  const std::vector<std::string> failed = lanefree::audit_failures(a);
-  if (failed.empty())
-    fmt::print("audit: PASSED\n");
-  else
-    fmt::print("audit: FAILED ({})\n", fmt::join(failed, ", "));
-  fmt::print("  trips {} exited {} unfinished {} wrong exits {} missed exits {}\n", r.trips,
-             r.exited, a.unfinished, a.wrong_exits, a.missed_exits);
-  fmt::print("  collisions {} (pair-steps {}), body off road {} vehicle-steps (max depth {:.3f} m)\n",
-             a.collision_events, a.collision_steps, a.offroad_steps, a.max_offroad_depth);
+  fmt::print("{}\n", lanefree::audit_line(a));
+  fmt::print("  hard: trips {} exited {} unfinished {} wrong exits {}, numerical issues {}\n",
+             r.trips, r.exited, a.unfinished, a.wrong_exits, a.numerical_issues);
   fmt::print(
-      "  corridor violations {}, orientation beyond Theta {} vehicle-steps, numerical issues {}\n",
-      a.corridor_violations, a.dev_beyond_theta, a.numerical_issues);
+      "        collisions {} (pair-steps {}), body off road {} (max depth {:.3f} m), "
+      "wrong way {} vehicle-steps\n",
+      a.collision_events, a.collision_steps, a.offroad_steps, a.max_offroad_depth,
+      a.wrong_way_steps);
+  fmt::print("  soft: corridor {}, orientation beyond Theta {} vehicle-steps, missed exits {}\n",
+             a.corridor_violations, a.dev_beyond_theta, a.missed_exits);
   fmt::print("  speed range [{:.2f}, {:.2f}] m/s\n", std::isfinite(a.min_speed) ? a.min_speed : 0.0,
              a.max_speed);
   fmt::print("  limit hits: accel {} steer {} speed-cap {}; boundary active {} crossed {}\n", a.accel_limit_hits,

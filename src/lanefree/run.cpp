@@ -12,6 +12,7 @@
 #include <utility>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "lanefree/macro.hpp"
 #include "lanefree/replay.hpp"
@@ -22,37 +23,65 @@ namespace lanefree {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-// The counts of the physical bar, each under its summary.json key: all zero
-// for audit_passed. The one place these keys are spelled.
-std::array<std::pair<const char*, std::int64_t>, 9> bar_counts(const Audit& a) {
+std::array<AuditCount, 6> hard_counts(const Audit& a) {
   return {{{"collision_events", a.collision_events},
            {"offroad_vehicle_steps", a.offroad_steps},
            {"wrong_way_vehicle_steps", a.wrong_way_steps},
-           {"corridor_violation_vehicle_steps", a.corridor_violations},
-           {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
            {"wrong_exits", a.wrong_exits},
-           {"missed_exits", a.missed_exits},
            {"unfinished_trips", a.unfinished},
            {"numerical_issues", a.numerical_issues}}};
 }
 
-}  // namespace
+std::array<AuditCount, 3> soft_counts(const Audit& a) {
+  return {{{"corridor_violation_vehicle_steps", a.corridor_violations},
+           {"orientation_beyond_theta_vehicle_steps", a.dev_beyond_theta},
+           {"missed_exits", a.missed_exits}}};
+}
 
 std::vector<std::string> audit_failures(const Audit& a) {
   std::vector<std::string> failed;
-  for (const auto& [key, count] : bar_counts(a))
-    if (count != 0) failed.emplace_back(key);
+  for (const AuditCount& c : hard_counts(a))
+    if (c.count != 0) failed.emplace_back(c.key);
   return failed;
+}
+
+std::vector<std::string> audit_soft_findings(const Audit& a) {
+  std::vector<std::string> found;
+  for (const AuditCount& c : soft_counts(a))
+    if (c.count != 0) found.emplace_back(c.key);
+  return found;
 }
 
 bool audit_passed(const Audit& a) { return audit_failures(a).empty(); }
 
+std::string audit_line(const Audit& a) {
+  std::vector<std::string> hard;
+  for (const AuditCount& c : hard_counts(a))
+    if (c.count != 0) hard.push_back(fmt::format("{} {}", c.key, c.count));
+  // the soft counts in words; the two vehicle-step counts share their unit
+  std::vector<std::string> soft;
+  if (a.corridor_violations != 0) soft.push_back(fmt::format("corridor {}", a.corridor_violations));
+  if (a.dev_beyond_theta != 0)
+    soft.push_back(fmt::format("orientation beyond Theta {}", a.dev_beyond_theta));
+  if (!soft.empty()) soft.back() += " vehicle-steps";
+  if (a.missed_exits != 0) soft.push_back(fmt::format("missed exits {}", a.missed_exits));
+  std::string detail;
+  if (!hard.empty()) detail = "hard: " + fmt::format("{}", fmt::join(hard, ", "));
+  if (!soft.empty())
+    detail += (detail.empty() ? "soft: " : "; soft: ") + fmt::format("{}", fmt::join(soft, ", "));
+  return fmt::format("audit: {}{}", hard.empty() ? "PASSED" : "FAILED",
+                     detail.empty() ? "" : " (" + detail + ")");
+}
+
 nlohmann::json audit_to_json(const Audit& a) {
   nlohmann::json j;
   j["passed"] = audit_passed(a);
-  for (const auto& [key, count] : bar_counts(a)) j[key] = count;
+  // each count under its own key (as before the split), and again by level
+  nlohmann::json hard = nlohmann::json::object(), soft = nlohmann::json::object();
+  for (const AuditCount& c : hard_counts(a)) j[c.key] = hard[c.key] = c.count;
+  for (const AuditCount& c : soft_counts(a)) j[c.key] = soft[c.key] = c.count;
+  j["hard"] = hard;
+  j["soft"] = soft;
   j["collision_pair_steps"] = a.collision_steps;
   j["max_overlap_depth_m"] = a.max_overlap_depth;
   j["first_collision_step"] = a.first_collision_step;

@@ -4,7 +4,9 @@
 // Column and key meanings are documented in docs/outputs.md.
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -35,13 +37,33 @@ struct RunResult {
   bool cancelled = false;
 };
 
-// Whether the audit shows the physical bar: no collision, no body off the road,
-// no reference point out of its corridor, no orientation beyond its phase's
-// Theta, no wrong or missed exit, no numerical issue, every trip out.
+// The audit's verdict has two levels (docs/outputs.md, "audit"). Hard counts are
+// failures of the physical bar: a collision, a body off the road, wrong-way travel
+// on the ring, a wrong exit, a trip not out, a numerical issue. Soft counts are
+// reported but fail nothing: a reference point outside its corridor, an
+// orientation beyond its phase's Theta, a missed exit (the vehicle goes round once
+// more, D39). Each count is named by its summary.json key; these functions are the
+// one place the keys and the levels are spelled.
+struct AuditCount {
+  const char* key;
+  std::int64_t count;
+};
+std::array<AuditCount, 6> hard_counts(const Audit& a);
+std::array<AuditCount, 3> soft_counts(const Audit& a);
+
+// The verdict: every hard count is zero (soft counts do not enter it).
 bool audit_passed(const Audit& a);
 
-// The counts that fail audit_passed, named as the summary.json keys (empty when it passes).
+// The hard counts that fail the verdict, by key (empty when it passes).
 std::vector<std::string> audit_failures(const Audit& a);
+
+// The soft counts that are non-zero, by key.
+std::vector<std::string> audit_soft_findings(const Audit& a);
+
+// The CLI's one-line verdict: "audit: PASSED", "audit: PASSED (soft: corridor 12,
+// orientation beyond Theta 3 vehicle-steps)" or "audit: FAILED (hard:
+// collision_events 1; soft: ...)": hard counts by key, soft counts in words.
+std::string audit_line(const Audit& a);
 
 // Runs the scenario; on success the run directory holds complete files, on
 // failure or cancellation nothing is left under out_dir (a previous run there is kept).

@@ -31,19 +31,35 @@ def macro_rows(ring, exits, speeds, length=60.0, last_length=None):
 
 
 def make_run(path, ring, exits, speeds, collisions=0, offroad=0, trips=None, exited=None,
-             entering=False, busy_t=None, last_length=None, wrong_exits=0):
-    """A run directory; with busy_t, trajectories.csv has a crowd of 3 on the ring at busy_t."""
+             entering=False, busy_t=None, last_length=None, wrong_exits=0, wrong_way=0,
+             corridor=0, theta=0, missed=0, queued_at_end=0, ended_by=None):
+    """A run directory; with busy_t, trajectories.csv has a crowd of 3 on the ring at busy_t.
+
+    Its summary.json is laid out as lanefree writes it: the audit's verdict
+    (passed iff every hard count is 0), the counts by level and under their own
+    keys, and a drain consistent with the trips left behind (empty when all are
+    out, else the drain limit with the unfinished ones on the road or queued)."""
     os.makedirs(path, exist_ok=True)
     with open(os.path.join(path, "macro.csv"), "w") as f:
         f.write("\n".join([HEADER] + macro_rows(ring, exits, speeds, last_length=last_length))
                 + "\n")
     total = sum(exits) if trips is None else trips
+    out = sum(exits) if exited is None else exited
+    hard = {"collision_events": collisions, "offroad_vehicle_steps": offroad,
+            "wrong_way_vehicle_steps": wrong_way, "wrong_exits": wrong_exits,
+            "unfinished_trips": total - out, "numerical_issues": 0}
+    soft = {"corridor_violation_vehicle_steps": corridor,
+            "orientation_beyond_theta_vehicle_steps": theta, "missed_exits": missed}
+    if ended_by is None:
+        ended_by = "empty" if out == total else "drain_limit"
+    drain = {"ended_by": ended_by, "last_release_s": 100.0,
+             "drain_time_s": 30.0 if ended_by == "empty" else None,
+             "drain_limit_hit": ended_by == "drain_limit",
+             "on_network_at_end": total - out - queued_at_end, "queued_at_end": queued_at_end}
     summary = {
-        "scenario": os.path.basename(path), "seed": 1, "trips": total,
-        "exited": sum(exits) if exited is None else exited,
-        "audit": {"collision_events": collisions, "offroad_vehicle_steps": offroad,
-                  "wrong_exits": wrong_exits},
-        "drain": {"ended_by": "empty", "drain_time_s": 30.0, "last_release_s": 100.0},
+        "scenario": os.path.basename(path), "seed": 1, "trips": total, "exited": out,
+        "audit": {"passed": not any(hard.values()), "hard": hard, "soft": soft, **hard, **soft},
+        "drain": drain,
         "parameters": {"policy": {"entering_priority": entering}},
     }
     with open(os.path.join(path, "summary.json"), "w") as f:
@@ -67,6 +83,13 @@ def make_run(path, ring, exits, speeds, collisions=0, offroad=0, trips=None, exi
 
 def run(script, *args):
     return subprocess.run([PYTHON, script, *args], capture_output=True, text=True, timeout=120)
+
+
+def row_of(stdout, run_name):
+    """the table row of run_name (exactly one)."""
+    rows = [line for line in stdout.splitlines() if line.split(" ", 1)[0] == run_name]
+    assert len(rows) == 1, (run_name, stdout)
+    return rows[0]
 
 
 def is_png(path):
@@ -250,52 +273,101 @@ class VerifyTest(TempDirTestCase):
 
     def test_table_and_exit_codes(self):
         make_run(self.path("good"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0])
+        # 27 of 100 out when the drain limit ended it: 60 on the road, 13 queued
         make_run(self.path("jam"), [5, 40, 80, 80], [5, 20, 2, 0], [11.0, 4.0, 0.2, 0.0],
-                 trips=100, exited=27)
+                 trips=100, exited=27, queued_at_end=13)
         make_run(self.path("crash"), [5, 20], [5, 20], [11.0, 8.0], collisions=2, entering=True)
         r = run(VERIFY, self.path("good"))
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assertIn("PASS", r.stdout)
         head = r.stdout.splitlines()[0]
-        for col in ("collisions", "offroad", "exited", "min v (m/s)", "saturation", "sat (mean)",
-                    "top (start)", "top (mean)"):
+        for col in ("audit", "soft", "collisions", "offroad", "exited", "min v (m/s)",
+                    "saturation", "sat (mean)", "top (start)", "top (mean)", "ended", "result"):
             self.assertIn(col, head)
+        good = row_of(r.stdout, "good")
+        self.assertRegex(good, r"^good +rotating +PASSED +0 +0 +0 +84/84 ")
+        self.assertTrue(good.endswith("empty +30 s  PASS"), good)
+        self.assertIn("all 1 runs meet their targets", r.stdout)
         r = run(VERIFY, self.path("good"), self.path("jam"))
         self.assertEqual(r.returncode, 1)
-        jam = [l for l in r.stdout.splitlines() if l.startswith("jam")][0]
+        jam = row_of(r.stdout, "jam")
         self.assertIn("27/100", jam)
-        self.assertIn("FAIL: exited, min speed, saturation, top (mean)", jam)
-        self.assertIn("drain", r.stdout + "drain")  # the table names how each run ended
-        # safety-only runs are held to collisions and offroad only
+        # the verdict names the hard count at fault, as lanefree's audit line does
+        self.assertIn("FAILED (unfinished_trips)", jam)
+        self.assertTrue(jam.endswith("FAIL: audit, min speed, saturation, top (mean)"), jam)
+        # the table names how each run ended, and what the drain limit left behind
+        self.assertIn("drain_limit: 60 on the road, 13 queued", jam)
+        self.assertNotIn("drain_limit", row_of(r.stdout, "good"))
+        self.assertIn("1 of 2 runs miss a target: jam", r.stdout)
+        # safety-only runs are held to collisions and offroad only; their audit column
+        # still shows the verdict
         r = run(VERIFY, "--safety-only", self.path("jam"))
         self.assertEqual(r.returncode, 0, r.stdout)
+        jam = row_of(r.stdout, "jam")
+        self.assertIn("(safety only)", jam)
+        self.assertIn("FAILED (unfinished_trips)", jam)
+        self.assertTrue(jam.endswith("  PASS"), jam)
         r = run(VERIFY, self.path("good"), "--safety-only", self.path("crash"))
         self.assertEqual(r.returncode, 1)
-        self.assertIn("FAIL: collisions", r.stdout)
+        crash = row_of(r.stdout, "crash")
+        self.assertIn("FAILED (collision_events)", crash)
+        self.assertTrue(crash.endswith("FAIL: collisions"), crash)
         # --report never fails on targets
-        self.assertEqual(run(VERIFY, "--report", self.path("jam")).returncode, 0)
-        # looser targets let the jam pass its speed check
-        r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0")
-        self.assertIn("FAIL: exited", r.stdout)
-        self.assertNotIn("min speed", r.stdout.splitlines()[2])
+        r = run(VERIFY, "--report", self.path("jam"))
+        self.assertEqual(r.returncode, 0)
+        self.assertIn("1 of 1 runs miss a target: jam", r.stdout)
+        # looser targets let the jam pass its speed and saturation checks, not the audit
+        r = run(VERIFY, self.path("jam"), "--min-ring-speed", "0", "--min-saturation", "0",
+                "--min-top-saturation", "0")
+        self.assertEqual(r.returncode, 1, r.stdout)
+        self.assertTrue(row_of(r.stdout, "jam").endswith("FAIL: audit"), r.stdout)
         # each saturation target has its own option: 29 / 30 = 0.967 in "good"
         for option, check in (("--min-saturation", "saturation"),
                               ("--min-top-saturation", "top (mean)")):
             r = run(VERIFY, self.path("good"), option, "0.97")
             self.assertEqual(r.returncode, 1, r.stdout)
             self.assertIn("0.967", r.stdout)
-            self.assertIn("FAIL: " + check, r.stdout)
+            self.assertTrue(row_of(r.stdout, "good").endswith("FAIL: " + check), r.stdout)
             r = run(VERIFY, self.path("good"), option, "0.96")
             self.assertEqual(r.returncode, 0, r.stdout)
-        # all out, but one by a branch other than its destination: not all out at
-        # their destinations
+        # all out, but one by a branch other than its destination: a hard count
         make_run(self.path("wrong"), [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0],
                  wrong_exits=1)
         r = run(VERIFY, self.path("wrong"))
         self.assertEqual(r.returncode, 1, r.stdout)
-        row = [l for l in r.stdout.splitlines() if l.startswith("wrong")][0]
+        row = row_of(r.stdout, "wrong")
         self.assertIn("84/84 (1 wrong)", row)
-        self.assertIn("FAIL: exited", row)
+        self.assertIn("FAILED (wrong_exits)", row)
+        self.assertTrue(row.endswith("FAIL: audit"), row)
+
+    def test_each_hard_count_alone_fails_the_verdict(self):
+        # the verdict is summary.json's audit.passed: a hard count the other columns do
+        # not show (wrong-way travel) fails it just the same
+        for key, kw in (("collision_events", {"collisions": 1}),
+                        ("offroad_vehicle_steps", {"offroad": 3}),
+                        ("wrong_way_vehicle_steps", {"wrong_way": 2}),
+                        ("wrong_exits", {"wrong_exits": 1}),
+                        ("unfinished_trips", {"trips": 90})):
+            with self.subTest(key=key):
+                d = self.path("h-" + key)
+                make_run(d, [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0], **kw)
+                r = run(VERIFY, d)
+                self.assertEqual(r.returncode, 1, r.stdout)
+                row = row_of(r.stdout, "h-" + key)
+                self.assertIn(f"FAILED ({key})", row)
+                self.assertTrue(row.endswith("FAIL: audit"), row)
+
+    def test_each_soft_count_alone_is_reported_and_passes(self):
+        for kw, shown in (({"corridor": 12}, "corridor 12"), ({"theta": 3}, "Theta 3"),
+                          ({"missed": 1}, "missed 1"),
+                          ({"corridor": 12, "theta": 3}, "corridor 12, Theta 3")):
+            with self.subTest(shown=shown):
+                d = self.path("s-" + shown.replace(" ", "").replace(",", "-"))
+                make_run(d, [5, 20, 40, 45], [5, 20, 30, 29], [11.0, 8.0, 5.0, 4.0], **kw)
+                r = run(VERIFY, d)
+                self.assertEqual(r.returncode, 0, r.stdout)
+                row = row_of(r.stdout, os.path.basename(d))
+                self.assertRegex(row, r" PASSED +" + shown + " +0 +0 +84/84 ")
+                self.assertTrue(row.endswith("  PASS"), row)
 
     def test_bad_input(self):
         make_run(self.path("a"), [1], [1], [5.0])
@@ -308,6 +380,14 @@ class VerifyTest(TempDirTestCase):
         r = run(VERIFY, self.path("a"))
         self.assertEqual(r.returncode, 2)
         self.assertIn("missing or bad key", r.stderr)
+        # a summary written before the audit had levels: no verdict to read
+        with open(self.path("a", "summary.json"), "w") as f:
+            json.dump({"trips": 1, "exited": 1, "audit": {
+                "passed": True, "collision_events": 0, "offroad_vehicle_steps": 0,
+                "wrong_exits": 0}}, f)
+        r = run(VERIFY, self.path("a"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("audit.hard", r.stderr)
         self.assertEqual(run(VERIFY).returncode, 2)
         self.assertEqual(run(VERIFY, self.path("missing")).returncode, 2)
 
