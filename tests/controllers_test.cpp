@@ -662,9 +662,9 @@ TEST(StraightNlfc, OrientationErrorShrinksFasterWithExitingGains) {
 
 // (9): the orientation barrier A/(v (cos xi - cos Theta)^2) grows without bound
 // as |xi| -> Theta, so no interaction term can push |xi| past Theta. lanefree
-// floors (cos xi - cos Theta) at 0.02 (kBarrierFloor), which is larger than
-// 1 - cos(Theta) for Theta < 11.5 deg: with the entering Theta = 10 deg the
-// barrier is a constant and never engages.
+// floors (cos xi - cos Theta) at 0.02 (1 - cos Theta) (kBarrierFloor, relative to
+// Theta), so the barrier engages for the entering Theta = 10 deg as well: the
+// steering gain at 9.5 deg is under a tenth of the one at 2 deg.
 TEST(StraightNlfc, EnteringOrientationBarrierEngagesNearTheta) {
   const StraightNlfcParams p;
   const VehicleParams vp = vehicle();

@@ -76,6 +76,7 @@ TEST(MacroObserver, OneLapCrossesEveryDetectorOnce) {
   EXPECT_EQ(s.steps, 200);
   EXPECT_DOUBLE_EQ(s.t_end, 100.0);
   // two laps: each detector twice (the last step's crossing, if any, comes from finish)
+  ASSERT_EQ(s.crossings.size(), 4U);
   for (auto c : s.crossings) EXPECT_EQ(c, 2);
   EXPECT_DOUBLE_EQ(s.flow_vph(), 2.0 * 3600.0 / 100.0);
   EXPECT_DOUBLE_EQ(s.on_ring, 1.0);
@@ -91,7 +92,9 @@ TEST(MacroObserver, ClockwiseAndOffRingCrossingsDoNotCount) {
         polar(2, 15.0, 0.02 * kPi * k, 5.0),   // counter-clockwise, on the island
     };
   });
+  ASSERT_EQ(obs.samples().size(), 1U);
   const MacroSample& s = obs.samples()[0];
+  ASSERT_EQ(s.crossings.size(), 4U);
   for (auto c : s.crossings) EXPECT_EQ(c, 0);
   EXPECT_DOUBLE_EQ(s.on_ring, 1.0);
   EXPECT_DOUBLE_EQ(s.on_network, 3.0);

@@ -469,13 +469,18 @@ TEST(SafetyLimit, LeaderSafetyDistanceIsSetApartFromTheCrossPointOne) {
   EXPECT_GE(gap, 3.0 - 0.05);
   EXPECT_LE(gap, 3.5);
   EXPECT_LT(st.v, 1e-6);
-  // the cross-point distance stays D_s: the crossing of Crossing-like paths brakes as before
-  const MotionObs cross_obs = straight_obs(2, {12.0, -20.0}, 0.5 * kPi, 5.0);
+  // the cross-point distance stays D_s: a crossing vehicle that gets to the crossing
+  // (12, 0) first (its front 5.8 m from it, the ego's 7.8 m) brakes the ego as before,
+  // by (38) with D_s = 7 m: 20 (7.8 - 7) - 9 * 5 = -29 (with D_s_leader's 3 m, +51)
+  const MotionObs cross_obs = straight_obs(2, {12.0, -10.0}, 0.5 * kPi, 5.0);
   const SafetyResult rc_paper =
       safety_limit(ego, std::vector<MotionObs>{cross_obs}, SafetyParams{}, vp, false, kOuter, true);
   const SafetyResult rc =
       safety_limit(ego, std::vector<MotionObs>{cross_obs}, sp, vp, false, kOuter, true);
-  EXPECT_EQ(rc.kind, rc_paper.kind);
+  ASSERT_EQ(rc_paper.kind, ConflictKind::CrossPoint);
+  EXPECT_EQ(rc.kind, ConflictKind::CrossPoint);
+  EXPECT_NEAR(rc.D_o, 7.8, 1e-9);
+  EXPECT_NEAR(rc_paper.F_s, 20.0 * (7.8 - 7.0) - 9.0 * 5.0, 1e-9);
   EXPECT_NEAR(rc.F_s, rc_paper.F_s, 1e-12);
   // an oncoming body in the path keeps D_s: it is no leader to follow closely
   // (an exiting vehicle across the median and an entering one, D35)

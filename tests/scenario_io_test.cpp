@@ -933,13 +933,21 @@ TEST(ScenarioIo, FuzzedInputNeverCrashes) {
                                          "simulation"};
   const std::vector<std::string> values = {"1",   "-1", "\"Foch\"", "{a=1}", "[1,2]",
                                            "nan", "",   "=",        "[[x]]"};
+  // each is applied or rejected with a message that names the --set (never the file)
+  int applied = 0, rejected = 0;
   for (int iter = 0; iter < 300; ++iter) {
-    const std::string o = keys[rng() % keys.size()] + "=" + values[rng() % values.size()];
+    const std::string key = keys[rng() % keys.size()];
+    const std::string o = key + "=" + values[rng() % values.size()];
     try {
       parse_scenario(valid, "fuzz.toml", {o});
-    } catch (const ScenarioError&) {
+      ++applied;
+    } catch (const ScenarioError& e) {
+      ++rejected;
+      EXPECT_EQ(std::string(e.what()).rfind("--set " + key, 0), 0U) << o << ": " << e.what();
     }
   }
+  EXPECT_GT(applied, 0);  // e.g. controller.circular.mu1=1
+  EXPECT_GT(rejected, 0);
 }
 
 }  // namespace

@@ -181,6 +181,7 @@ TEST(SimulationStopLine, EnteringVehicleWaitsBeforeTheRingWhileItsSectorIsJammed
     }
   }
   EXPECT_TRUE(stopped);
+  EXPECT_LT(min_front_radius_at_floor, 1e9) << "(20) never reached its floor";
   EXPECT_GE(min_front_radius_at_floor, r_out);
   EXPECT_EQ(o.audit.collision_events, 0);
   EXPECT_EQ(o.audit.unfinished, 0);

@@ -127,7 +127,12 @@ describe('replay.html of etoile-20', () => {
     assert.ok(vs.every((v) => !near(colours[vs.length], v.color, 40)), 'a vehicle colour on the island');
   });
 
-  test('decodes the same without Uint8Array.fromBase64 (older browsers)', async () => {
+  test('decodes the same without Uint8Array.fromBase64 (older browsers)', async (ctx) => {
+    // the comparison means something only where the page above decoded natively
+    if (!(await page.evaluate(() => typeof Uint8Array.fromBase64 === 'function'))) {
+      ctx.skip('this browser has no Uint8Array.fromBase64: both pages would take the fallback');
+      return;
+    }
     const t = await page.evaluate(() => window.lanefreeReplay.busiestTime());
     await page.evaluate((at) => window.lanefreeReplay.seek(at), t);
     const want = await page.evaluate(() => window.lanefreeReplay.vehicles());

@@ -154,15 +154,20 @@ class MacroFiguresTest(TempDirTestCase):
 
     def test_bad_input_exits_2_and_writes_nothing(self):
         make_run(self.path("a"), [2, 8], [3, 9], [11.0, 7.0])
+        # each bad file with the message it must get (rows of the 12 header fields, so
+        # that only the named defect is wrong)
         cases = {
-            "missing": None,
-            "header": "t,on_roundabout\n0,1\n",
-            "value": HEADER + "\n0.000,60.000,abc,1,2.0,3.0,1,1,0,0,1\n",
-            "fields": HEADER + "\n0.000,60.000,1.0\n",
-            "nan": HEADER + "\n0.000,60.000,nan,1,2.0,3.0,1,1,0,0,1\n",
-            "times": HEADER + "\n60.000,60.000,1.0,1,2.0,3.0,1,1,0,0,1\n",
+            "missing": (None, "file not found"),
+            "header": ("t,on_roundabout\n0,1\n", "bad header"),
+            "value": (HEADER + "\n0.000,60.000,abc,1,2.0,3.0,1,1,0,0,1,1\n",
+                      ":2: column on_roundabout: expected a number, got 'abc'"),
+            "fields": (HEADER + "\n0.000,60.000,1.0\n", ":2: expected 12 fields, got 3"),
+            "nan": (HEADER + "\n0.000,60.000,nan,1,2.0,3.0,1,1,0,0,1,1\n",
+                    ":2: column on_roundabout: expected a finite number"),
+            "times": (HEADER + "\n60.000,60.000,1.0,1,2.0,3.0,1,1,0,0,1,1\n",
+                      "every sample needs t_end > t_start"),
         }
-        for case, text in cases.items():
+        for case, (text, message) in cases.items():
             with self.subTest(case=case):
                 d = self.path(case)
                 make_run(d, [1], [1], [5.0])
@@ -174,6 +179,7 @@ class MacroFiguresTest(TempDirTestCase):
                 r = run(FIGURES, self.path("a"), d, "--out", self.path("out-" + case))
                 self.assertEqual(r.returncode, 2, r.stderr)
                 self.assertIn(os.path.join(d, "macro.csv"), r.stderr)
+                self.assertIn(message, r.stderr)
                 self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
                 out = self.path("out-" + case)
                 self.assertFalse(os.path.exists(out) and os.listdir(out), os.listdir(out)
