@@ -10,7 +10,7 @@ Figs. 9-12) and scenarios/etoile-dense.toml (420 vehicles in 5 minutes from all
 seed, so the files are reproducible.
 
 It also writes the rush-hour scenarios of the paper's Section VI.C, whose demand
-lanefree generates itself from [demand.generate] (shared/reference/etoile.md:
+lanefree generates itself from [demand.generate] (docs/etoile.md:
 1600 vehicles in 26 minutes, OD weights entry width x exit width over all 144
 ODs, release-rate multipliers 0.4, 0.6, 0.8, then 1.0 for minutes 4-19, then
 0.35 for minutes 20-26): scenarios/etoile-rush.toml (rotating vehicles have
@@ -70,7 +70,7 @@ def main():
               (8.0, 3, 4), (9.0, 9, 10), (10.0, 2, 8), (11.0, 5, 11), (12.0, 8, 0), (13.0, 11, 7)]
     text = header("etoile-20", [
         "Twenty vehicles with varied ODs released within 13 s, so that they meet on the ring",
-        "(the paper's Figs. 9-12 show 20 vehicles; its text says 12, note 10)."], geo, 180)
+        "(the paper's Figs. 9-12 show 20 vehicles; its text says 12: the figures are reproduced)."], geo, 180)
     (ROOT / "scenarios" / "etoile-20.toml").write_text("\n".join(text + vehicles(twenty)))
 
     rng = random.Random(20261213)
@@ -94,7 +94,7 @@ def main():
     write_rush(geo)
 
 
-# minutes 1-3 ramp up, 4-19 full, 20-26 light (shared/reference/etoile.md)
+# minutes 1-3 ramp up, 4-19 full, 20-26 light (docs/etoile.md)
 RUSH_PROFILE = [0.4, 0.6, 0.8] + [1.0] * 16 + [0.35] * 7
 
 
@@ -128,7 +128,7 @@ def write_rush(geo):
     common = ["Rush hour at the Etoile (paper Section VI.C): 1600 vehicles released over 26 min,",
               "OD weights entry width x exit width over all 144 ODs (U-turns included), release",
               "rate x0.4, x0.6, x0.8 in minutes 1-3, x1 in minutes 4-19, x0.35 in minutes 20-26",
-              "(shared/reference/etoile.md). Release times and ODs are drawn by lanefree from",
+              "(docs/etoile.md). Release times and ODs are drawn by lanefree from",
               "simulation.seed (docs/decisions.md D30)."]
     (ROOT / "scenarios" / "etoile-rush.toml").write_text(rush(
         "etoile-rush", common + ["Priority to the rotating vehicles (the paper's Figs. 14-15)."], geo, False))

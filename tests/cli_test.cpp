@@ -38,7 +38,7 @@ using lanefree::testing::read_text;
 using lanefree::testing::write_text;
 
 // ---------------------------------------------------------------------------
-// helpers
+// running the binary, reading its output
 
 fs::path lanefree_bin() {
   if (const char* env = std::getenv("LANEFREE_BIN"); env != nullptr && *env != '\0') return env;
@@ -326,7 +326,7 @@ TEST_F(Cli, OverlappingBranchMouths) {
 }
 
 TEST_F(Cli, DesiredSpeedNotBelowMaximum) {
-  // the ring speed tracking needs v* < v_max (paper notes 12)
+  // the ring speed tracking needs v* < v_max (decisions.md D4)
   const int line = count_lines(geometry_) + 2;
   expect_bad_file("vstar.toml", geometry_ + "[speed]\nv_star = 30.0\n",
                   {"vstar.toml:" + std::to_string(line) + ":", "speed.v_star", "v_max"});

@@ -1,4 +1,4 @@
-// Exact body-overlap test (note 8) and the (39) pre-filter.
+// Exact body-overlap test (decisions.md D2) and the (39) pre-filter.
 #include "lanefree/collision.hpp"
 
 #include <gtest/gtest.h>
@@ -94,7 +94,7 @@ TEST(Collision, ClearlyOverlapping) {
 }
 
 TEST(Collision, PlusSignCrossingIsDetected) {
-  // note 8: two bodies crossing at right angles through a common centre, the
+  // D2: two bodies crossing at right angles through a common centre, the
   // long one narrower than the other is long, so no corner lies in the other
   for (double rot : {0.0, 0.3, 1.0, 2.5, -1.9}) {
     const Body a = centred(7.0, -3.0, rot);
@@ -204,7 +204,7 @@ TEST(Collision, CollideAgreesWithExactTestOnRandomPairs) {
     ASSERT_EQ(d, overlap_depth(b, a)) << i;
     ASSERT_EQ(d > 0.0, ov) << i;
     ASSERT_GE(d, 0.0);
-    // a vertex inside the other implies overlap (the converse is note 8)
+    // a vertex inside the other implies overlap (the converse fails: the plus sign, D2)
     if (any_vertex_inside(a, b) || any_vertex_inside(b, a)) {
       ASSERT_TRUE(ov) << i;
     }

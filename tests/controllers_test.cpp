@@ -1,6 +1,6 @@
 // The controllers as pure functions: the potential pieces (11), (12), (16), the
 // lateral boundary controllers of Section V in their front-point, path-length
-// form (docs/decisions.md D6, D7, D10; paper-notes 1, 7, 11) and the straight and
+// form (docs/decisions.md D6, D7, D10) and the straight and
 // circular NLFCs (9), (13) as lanefree writes them (D3, D4, D9).
 #include "lanefree/controllers.hpp"
 
@@ -121,7 +121,7 @@ TEST(Controllers, ViscousKernel) {
 }
 
 // ---------------------------------------------------------------------------
-// Linearised boundary controller (paper-notes 1, decisions D6)
+// Linearised boundary controller (decisions D6)
 
 struct Roots {
   double disc;
@@ -155,7 +155,7 @@ TEST(Controllers, LinearisedBoundaryGainsGiveRealNegativeEigenvalues) {
 }
 
 TEST(Controllers, PaperBoundaryGainsAreUnderdamped) {
-  // documentation of paper-notes 1: the printed K = [1.5, 1.9] at v* = 12
+  // D6: the printed K = [1.5, 1.9] at v* = 12 is underdamped
   const double k1 = 1.5, k2 = 1.9, v = 12.0;
   const Roots r = char_roots(k1, k2, v);
   EXPECT_NEAR(r.disc, 1.9 * 1.9 - 72.0, 1e-12);
@@ -191,7 +191,7 @@ TEST(Controllers, BoundaryBoundLinearisesToScheduledGain) {
 }
 
 // ---------------------------------------------------------------------------
-// Closed loop: a vehicle steered at full lock toward a boundary (D6, note 1)
+// Closed loop: a vehicle steered at full lock toward a boundary (D6)
 
 struct LoopStats {
   double min_corner_clearance = 1e9;  // body against the real (un-offset) boundary
@@ -420,7 +420,7 @@ INSTANTIATE_TEST_SUITE_P(Boundary, BoundaryIsland,
                          circle_case_name);
 
 // ---------------------------------------------------------------------------
-// Crossing bounds (note 11, D10)
+// Crossing bounds (D10)
 
 // (29) in path length on a horizontal line: the bound that makes dg/dl = -kappa g
 double lower_bound_y_ge(double g, double theta, double kappa, double sigma) {

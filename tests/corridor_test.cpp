@@ -1,5 +1,5 @@
 // OD corridors on the Etoile (Section IV.A) and the boundary primitives handed to
-// the lateral boundary controllers (Section V.A, note 7).
+// the lateral boundary controllers (Section V.A, decisions.md D7).
 #include "lanefree/corridor.hpp"
 
 #include <gtest/gtest.h>

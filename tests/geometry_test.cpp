@@ -1,5 +1,5 @@
 // Coordinate transforms (4), (6)-(7) and the roundabout geometry: branch frames,
-// branch_at / on_road, and the exact body-on-road test (Section IV.A, note 7).
+// branch_at / on_road, and the exact body-on-road test (Section IV.A, decisions.md D7).
 #include "lanefree/geometry.hpp"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Helpers of the tests that write files: a fresh directory per test, removed at
+// What the tests that write files share: a fresh directory per test, removed at
 // the end, and whole-file text reads and writes.
 #pragma once
 

@@ -1,5 +1,5 @@
 // step_exact against a fine numerical integration of (1), plus the delta -> 0
-// limit and the stop-inside-a-step rule of note 9.
+// limit and the stop-inside-a-step rule of decisions.md D1.
 #include "lanefree/vehicle_model.hpp"
 
 #include <gtest/gtest.h>
@@ -130,7 +130,7 @@ TEST(VehicleModel, StraightLimitIsExactHalfFTSquared) {
       EXPECT_NEAR(got.y, 2.0 + d * std::sin(th), 1e-13);
       EXPECT_EQ(got.theta, th);
       EXPECT_NEAR(got.v, v + F * dt, 1e-14);
-      // the authors' simulator branch (note 9) would travel v T + F T^2
+      // the authors' simulator branch (D1) would travel v T + F T^2
       const double wrong = v * dt + F * dt * dt;
       const VehicleState bad{1.0 + wrong * std::cos(th), 2.0 + wrong * std::sin(th), th, 0.0};
       EXPECT_NEAR(pos_err(got, bad), 0.5 * F * dt * dt, 1e-12);

@@ -25,7 +25,7 @@ Interval project(const Vec2 corners[4], Vec2 axis) {
 // a rectangle has two distinct edge normals, so four axes in all. returns the
 // smallest interval overlap over those axes (negative or small when separated).
 // unlike the vertex-in-rectangle test of appendix a, this also sees two
-// bodies crossing like a plus sign (note 8)
+// bodies crossing like a plus sign (decisions.md D2)
 double min_axis_overlap(const Body& a, const Body& b) {
   // shift to the midpoint of the reference points: keeps the numbers small far
   // from the origin, and a + b is commutative so the result is symmetric

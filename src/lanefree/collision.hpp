@@ -1,4 +1,4 @@
-// Collision detection between vehicle bodies (Appendix A, corrected per note 8).
+// Collision detection between vehicle bodies (Appendix A, corrected: decisions.md D2).
 #pragma once
 
 #include "lanefree/math.hpp"

@@ -150,7 +150,7 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   const double ce = std::cos(e);
   const double gap = barrier_gap(ce, std::cos(deg2rad(g.Theta_deg)));
   const double a = (p.b - 1.0 / (r * r)) * v * v * std::max(ce, 0.0) + omega_star * v / r + p.A / (gap * gap);
-  // (13) u = v cos(s)/r - (mu sin e + (b F sin e + Lambda) v - M) / a  (paper-notes 3)
+  // (13) u = v cos(s)/r - (mu sin e + (b F sin e + Lambda) v - M) / a  (D9)
   const double se = std::sin(e);
   double u_fb = -(g.mu2 * se + (p.b * out.F * se + Lambda) * v - M) / a;
   // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
@@ -267,7 +267,7 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     }
   }
   CurvatureBounds out;
-  // note 11: crossing road-edge bounds: the nearer boundary wins
+  // D10: crossing road-edge bounds: the nearer boundary wins
   if (lo_h.value > hi_h.value) {
     out.crossed_hard = true;
     lo_h.value = hi_h.value =

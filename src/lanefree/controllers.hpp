@@ -72,12 +72,12 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
 struct CurvatureBounds {
   double lo = -1e9;
   double hi = 1e9;
-  bool crossed_hard = false;  // two road-edge bounds crossed (note 11)
+  bool crossed_hard = false;  // two road-edge bounds crossed (D10)
   bool crossed_soft = false;  // corridor bounds crossed or conflicted with road-edge ones
 };
 
 // The curvature taken when two bounds cross (lo > hi): with blend 0 the bound of
-// the nearer boundary (the smaller clearance) alone, as for road edges (note 11);
+// the nearer boundary (the smaller clearance) alone, as for road edges (D10);
 // with blend > 0 (corridor bounds, boundary.crossed_blend, D46) their blend with
 // weights exp(-clearance / blend), clearances in m.
 double crossed_bound_curvature(double lo, double lo_clearance, double hi, double hi_clearance,

@@ -1,4 +1,4 @@
-// Small 2-D vector and angle helpers shared by every module.
+// Small 2-D vector and angle functions used by every module.
 #pragma once
 
 #include <cmath>

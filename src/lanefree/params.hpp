@@ -93,7 +93,7 @@ struct CircularNlfcParams {
   double p = 3.0;         // ellipse shape of (15)
   double gamma1_0 = 0.0004;
   double gamma1_v = 0.03;
-  double gamma3 = 0.0;    // not printed for the circular NLFC (note 5): decisions.md D11
+  double gamma3 = 0.0;    // not printed for the circular NLFC: decisions.md D11
   double mu1 = 10.0;      // 1/s, speed gain (see docs/decisions.md, D3)
   // add the rate of change of s_d along the path to the yaw rate (an extension;
   // false gives the paper's law, which assumes a constant s_d; decisions.md D8)
@@ -107,7 +107,7 @@ struct CircularNlfcParams {
 // the body axis with a first-order approach in path length; as a state feedback
 // on (y - y_d, theta) this is (29) with K(v) = [kappa v / sigma, kappa v + v / sigma]
 // and closed-loop eigenvalues -kappa v and -v / sigma: real and negative at every
-// speed (paper-notes 1; docs/decisions.md D6).
+// speed (the printed gains are underdamped; docs/decisions.md D6).
 struct BoundaryParams {
   double kappa = 0.15;   // 1/m, approach rate of the body front to a boundary per metre driven
   double margin = 0.10;  // m, extra clearance between body and boundary
@@ -150,7 +150,7 @@ struct DensityParams {
   double lambda_s = 1.3;   // m/s, slope of (17)
   double lambda_r = 0.02;  // rad/s, slope of (19)
   // the ring sector whose density rho_sec slows entering vehicles in (20)
-  // (not sized in the paper, note 5): from sector_upstream_deg clockwise of the
+  // (not sized in the paper, D11): from sector_upstream_deg clockwise of the
   // entry axis to sector_downstream_deg beyond the entry mouth, full ring width
   double sector_upstream_deg = 20.0;
   double sector_downstream_deg = 5.0;

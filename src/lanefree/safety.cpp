@@ -268,7 +268,8 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     }
   }
   if (res.kind == ConflictKind::None) return res;
-  // (37)-(38) with the sign of note 2: F_s = K1 (D_o - D_s) - K2 v, eigenvalues -4, -5
+  // (37)-(38) with the sign that matches K_s = [20, 9] (D15): F_s = K1 (D_o - D_s) - K2 v,
+  // eigenvalues -4, -5
   const double gap = best - sp.D_s;
   double fs = sp.K1 * gap - sp.K2 * ego.v;
   // the linear law cannot see the braking limit: never ask for less deceleration

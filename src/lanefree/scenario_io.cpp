@@ -214,7 +214,7 @@ void branch_fields(P& p, F& f) {
 }
 
 // ---------------------------------------------------------------------------
-// message helpers
+// error messages
 
 std::string num(double v) { return fmt::format("{}", v); }
 

@@ -124,7 +124,7 @@ struct Audit {
   std::int64_t steer_limit_hits = 0;    // vehicle-steps with delta clipped to +-delta_max
   std::int64_t speed_cap_hits = 0;      // vehicle-steps where F was capped so v stays <= v_max
   std::int64_t boundary_active = 0;     // vehicle-steps where a boundary controller bound the steering
-  std::int64_t bounds_crossed = 0;      // vehicle-steps with crossing bounds (note 11)
+  std::int64_t bounds_crossed = 0;      // vehicle-steps with crossing bounds (D10)
   std::int64_t stopped_in_step = 0;     // vehicle-steps where braking reached v = 0 inside the step
   std::int64_t numerical_issues = 0;    // non-finite controller outputs replaced by safe values
   // orientation deviation from the desired one, per phase (rad)

@@ -30,7 +30,7 @@ VehicleState step_exact(const VehicleState& s, Control c, double wheelbase, doub
   double v1 = 0.0;
   const bool stops = s.v + c.F * dt < 0.0;  // only possible with F < 0
   if (stops) {
-    // decelerate to rest at t_stop = -v/F, then stay at rest (note 9)
+    // decelerate to rest at t_stop = -v/F, then stay at rest (D1)
     ell = s.v * s.v / (-2.0 * c.F);
     v1 = 0.0;
   } else {

@@ -20,7 +20,7 @@ struct StepInfo {
 };
 
 // (8) exact sampled-data bicycle model: integrates (1) over dt with constant
-// F and delta, in a form that has the exact limit at delta -> 0 (note 9).
+// F and delta, in a form that has the exact limit at delta -> 0 (decisions.md D1).
 // speed never goes negative inside the step: braking below zero stops the
 // vehicle at t = -v/F and it stays at rest for the remainder.
 // theta is not wrapped. requires s.v >= 0, wheelbase > 0, dt >= 0.
