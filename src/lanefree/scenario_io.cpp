@@ -216,7 +216,7 @@ void branch_fields(P& p, F& f) {
 }
 
 // ---------------------------------------------------------------------------
-// message helpers
+// error messages
 
 std::string num(double v) { return fmt::format("{}", v); }
 
