@@ -262,6 +262,8 @@ int main(int argc, char** argv) {
       fmt::print("  ring {} m to {} m, vehicles {}, dt {} s, duration {:.6g} s\n", sc.geometry.inner_radius,
                  sc.geometry.outer_radius, sc.demand.vehicles.size(), sc.params.simulation.dt,
                  sc.params.simulation.duration);
+      for (const lanefree::DerivedSetting& d : sc.derived)
+        fmt::print("  derived {} = {:.6g} {} ({})\n", d.key, d.value, d.unit, d.rule);
       if (sc.demand.generate) {
         fmt::print("  generated {} of them over {:.6g} s (last release {:.1f} s), drain limit {:.6g} s\n",
                    sc.demand.vehicles.size() - sc.demand.explicit_count, sc.demand.generate->duration,

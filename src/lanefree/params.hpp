@@ -262,12 +262,22 @@ struct Params {
   OutputParams output;
 };
 
+// A parameter the loader derived from the geometry and the vehicle because the
+// scenario did not give it (docs/decisions.md D48).
+struct DerivedSetting {
+  std::string key;    // dotted TOML key
+  double value = 0.0;
+  std::string unit;
+  std::string rule;   // how it was derived
+};
+
 struct ScenarioDef {
   std::string name;
   std::string source_path;  // file it was read from ("" when built in code)
   GeometryDef geometry;
   Params params;
   DemandDef demand;
+  std::vector<DerivedSetting> derived;  // filled by the loader
 };
 
 }  // namespace lanefree

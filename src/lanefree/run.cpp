@@ -384,6 +384,11 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   s["macro"] = macro_summary(macro.samples(), P.output.macro_interval);
   s["interaction_cutoff_m"] = model->interaction_cutoff;
   s["parameters"] = scenario_to_json(scenario);
+  // D48: the parameters above that the loader derived from the geometry
+  nlohmann::json derived = nlohmann::json::object();
+  for (const DerivedSetting& d : scenario.derived)
+    derived[d.key] = {{"value", d.value}, {"unit", d.unit}, {"rule", d.rule}};
+  s["derived_parameters"] = std::move(derived);
   res.summary = s;
   // wall time is the one non-deterministic value: kept apart so that the rest compares byte for byte
   nlohmann::json out = s;

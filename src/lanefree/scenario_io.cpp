@@ -6,6 +6,8 @@
 // decoder and the JSON writer so the two cannot drift apart.
 #include "lanefree/scenario_io.hpp"
 
+#include "lanefree/derived.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -1126,6 +1128,8 @@ ScenarioDef decode(const toml::table& root, Context& ctx, const std::string& sou
 
   const Checker c(ctx);
   check_envelope(ctx, c, def.geometry);
+  // D48: what the scenario leaves out is derived from its geometry before the checks
+  resolve_derived(def, [&](const std::string& key) { return ctx.has(key); });
   check_params(c, def.params, def.geometry);
   check_branches(ctx, c, def.geometry, def.params);
   read_demand(ctx, demand, def.geometry, def.params, def.demand);
