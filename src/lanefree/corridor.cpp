@@ -125,8 +125,8 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.kind = OdKind::NextBranch;
     c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
     if (!cp.next_branch_loop) return;
-    const double deepest =
-        exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, destination), bd.angle);
+    c.loop_mouth = loop_mouth_point(g, destination, c.p_origin, off);
+    const double deepest = exit_loop_inner_radius(c.p_origin, c.loop_mouth, bd.angle);
     if (deepest - kLoopRoom < off.inner_radius) return;
     c.loops = true;
     c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
@@ -163,6 +163,22 @@ Vec2 exit_mouth_point(const Roundabout& g, int branch) {
   const Branch& b = g.branch(branch);
   const double lat = -0.5 * b.exit_width;
   const double R = g.outer_radius();
+  return std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
+}
+
+Vec2 loop_mouth_point(const Roundabout& g, int branch, Vec2 from, const BodyOffsets& off) {
+  // on a loop of radius rho the front axle runs on a circle of radius
+  // sqrt(rho^2 + sigma^2) about the same centre, so while the rear axle stays
+  // clockwise of the mouth point's line the front sweeps up to
+  // sqrt(rho^2 + sigma^2) - rho beyond it: the body's band [rear - w/2 - margin,
+  // rear + sweep + w/2 + margin] is centred in the exit half. rho is taken as half
+  // the distance from `from` (the entry's median point) to the half's centre, the
+  // radius of the half turn between the two
+  const Branch& b = g.branch(branch);
+  const double R = g.outer_radius();
+  const double rho = 0.5 * norm(exit_mouth_point(g, branch) - from);
+  const double sweep = std::hypot(rho, off.length) - rho;
+  const double lat = std::max(-b.exit_width + off.line, -0.5 * (b.exit_width + sweep));
   return std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
 }
 

@@ -87,6 +87,7 @@ struct Corridor {
   double phi_b = 0.0;       // rad, invisible ODs: start of the approach line before the exit axis
   double arc_radius = 0.0;  // m, next-branch ODs: inner arc
   bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
+  Vec2 loop_mouth;          // where the loop meets the outer circle, along the axis (D47)
   bool exit_arc = false;    // reaches a narrow exit on the exit arc (D33)
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
@@ -128,6 +129,9 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
 // and the start of the quarter circle of radius rho that ends at m along the axis
 Vec2 exit_mouth_point(const Roundabout& g, int branch);
 Vec2 exit_arc_start(const Roundabout& g, int branch, double rho);
+// D47: the point of the outer circle inside the exit half of `branch` where a loop
+// from `from` arrives along the axis: the body's swept band centred in the half
+Vec2 loop_mouth_point(const Roundabout& g, int branch, Vec2 from, const BodyOffsets& off);
 // does the exit of `branch` take an exit arc (narrower than cp.exit_arc_width)?
 bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "lanefree/density.hpp"
 #include "lanefree/orientation.hpp"
@@ -44,11 +45,15 @@ const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination, b
 }
 
 // The narrow exit a next-branch OD loops to (D37), or nullptr (also after a missed exit).
-const Model::ExitArc* exit_loop_of(const Model& m, int origin, int destination, bool lapping) {
-  if (lapping || !m.params().corridor.next_branch_loop) return nullptr;
-  if (!m.corridor(origin, destination).loops) return nullptr;
-  // D47: every next-branch OD loops in where its loop clears the island, narrow exit or not
-  return &m.exit_arcs[static_cast<size_t>(destination)];
+std::optional<ExitApproach> exit_loop_of(const Model& m, int origin, int destination, bool lapping) {
+  if (lapping || !m.params().corridor.next_branch_loop) return std::nullopt;
+  const Corridor& c = m.corridor(origin, destination);
+  // D47: every next-branch OD loops in where its loop clears the island, narrow exit
+  // or not, to the corridor's loop mouth point
+  if (!c.loops) return std::nullopt;
+  ExitApproach ea = m.exit_arcs[static_cast<size_t>(destination)].approach;
+  ea.mouth = c.loop_mouth;
+  return ea;
 }
 
 }  // namespace
@@ -119,8 +124,8 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
   const double phi = std::atan2(p.y, p.x);
   // D37: a next-branch OD to a narrow exit follows the circle through it that
   // reaches the mouth point along the axis, while it is upstream of the mouth
-  if (const Model::ExitArc* loop = exit_loop_of(m, origin, destination, lapping)) {
-    const ExitLoopSample ls = exit_loop_sample(loop_start(g, origin, p), loop->approach);
+  if (const std::optional<ExitApproach> loop = exit_loop_of(m, origin, destination, lapping)) {
+    const ExitLoopSample ls = exit_loop_sample(loop_start(g, origin, p), *loop);
     if (ls.valid) return wrap_pi(ls.heading - (phi + 0.5 * kPi));
   }
   const Model::ExitArc* ea = exit_arc_of(m, origin, destination, lapping);
@@ -158,19 +163,19 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   }
   // D33: slow enough for the exit arc (the NLFC follows a tight arc only at moderate speed)
   double F_turn = std::numeric_limits<double>::infinity();  // D47's bound on F for a turn ahead
-  const Model::ExitArc* exit_loop = exit_loop_of(m, ego.origin, ego.destination, ego.lapping);
+  const std::optional<ExitApproach> exit_loop = exit_loop_of(m, ego.origin, ego.destination, ego.lapping);
   const Model::ExitArc* exit_arc = ring ? narrow_exit_of(m, ego.destination) : nullptr;
-  if (exit_loop != nullptr && ego.phase != Phase::ExitBranch) {
+  if (exit_loop && ego.phase != Phase::ExitBranch) {
     // D37: at most sqrt(a r) on the loop of radius r, and on the entry branch at
     // most what brakes to it at a/2 by the outer circle; there the loop is the one
     // from where the vehicle will cross the outer circle, its lateral position kept
     // (D47: the loop through the vehicle itself is defined only near the mouth)
-    const ExitLoopSample ls = exit_loop_sample(loop_start(g, ego.origin, p), exit_loop->approach);
+    const ExitLoopSample ls = exit_loop_sample(loop_start(g, ego.origin, p), *exit_loop);
     if (ls.valid) {
       const double a = P.corridor.exit_arc_accel;
       // held between the tightest turn of the body (sigma / tan delta_max) and 4 sqrt(2) rho
       const double r_min = vp.length / std::tan(deg2rad(vp.delta_max_deg));
-      const double rr = std::clamp(ls.radius, r_min, 4.0 * exit_loop->approach.near);
+      const double rr = std::clamp(ls.radius, r_min, 4.0 * exit_loop->near);
       const double to_ring =
           ring ? 0.0 : std::max(0.0, norm(p + vp.length * unit(ego.obs.theta)) - g.outer_radius());
       v_star =
