@@ -13,6 +13,13 @@
 #   make verify      the acceptance runs: etoile-rush seeds $(VERIFY_SEEDS) (rotating priority)
 #                    and one entering-priority run into $(VERIFY_DIR), their figures, and the
 #                    table of scripts/verify.py (exit 1 when a target is missed)
+#   make verify-geometries
+#                    generated roundabouts under demand (scripts/verify_geometries.py, not part
+#                    of `make test`): for each generator seed $(GEOMETRIES_SEEDS) (default the
+#                    fixed 101-120) a capacity probe, then 0.5x and 1.5x the measured capacity
+#                    for 1200 s each, into $(GEOMETRIES_DIR); prints the table, writes
+#                    results.csv and capacity.png (exit 1 when a target is missed)
+#                      make verify-geometries [GEOMETRIES_SEEDS='101 102'] [GEOMETRIES_ARGS='--duration 120']
 #   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
 #   make bench       run the benchmarks of the Release build
 #   make format      clang-format -i the C++ sources in src tests bench
@@ -40,13 +47,18 @@ VERIFY_DIR     ?= runs/verify
 VERIFY_SEEDS   ?= 1 2 3 4 5
 VERIFY_SET     ?=
 VERIFY_ARGS    ?=
+# generated roundabouts under demand (make verify-geometries); an empty
+# GEOMETRIES_SEEDS means the script's fixed default, seeds 101-120
+GEOMETRIES_DIR   ?= runs/verify-geometries
+GEOMETRIES_SEEDS ?=
+GEOMETRIES_ARGS  ?=
 COMPARE        ?= runs/etoile-rush-entering
 COMPARE_OUT    ?= runs/compare
 
 FORMAT_DIRS := src tests bench
 
-.PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify compare \
-        bench format format-check clean
+.PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify \
+        verify-geometries compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -122,6 +134,11 @@ verify: deps build
 	@echo
 	$(PYTHON) scripts/verify.py $(foreach s,$(VERIFY_SEEDS),$(VERIFY_DIR)/etoile-rush-s$(s)) \
 	    --safety-only $(VERIFY_DIR)/etoile-rush-entering-s$(firstword $(VERIFY_SEEDS)) $(VERIFY_ARGS)
+
+# three runs a roundabout (four when its probe is repeated), one at a time
+verify-geometries: deps build
+	$(PYTHON) scripts/verify_geometries.py --bin $(BUILD_DIR)/lanefree --out $(GEOMETRIES_DIR) \
+	    $(if $(strip $(GEOMETRIES_SEEDS)),--seeds $(GEOMETRIES_SEEDS)) $(GEOMETRIES_ARGS)
 
 # the two policies' diagrams overlaid (runs made by `make run` and
 # `make run SCENARIO=scenarios/etoile-rush-entering.toml`)
