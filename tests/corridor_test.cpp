@@ -91,7 +91,13 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
   EXPECT_NEAR(corridor(0, 3).total, 0.5 * kPi, 1e-12);
   EXPECT_NEAR(corridor(0, 6).total, kPi, 1e-12);
   EXPECT_NEAR(corridor(11, 0).total, deg2rad(31.2), 1e-12);  // Marceau -> Champs-Elysees wraps
-  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-12);       // 84 - 0.5 * (84 - 46)
+  // D47: 84 - 0.5 * (84 - 46) = 65 m, moved in to 3 m inside the loop to Friedland
+  EXPECT_LT(corridor(0, 1).arc_radius, 65.0);
+  EXPECT_NEAR(corridor(0, 1).arc_radius,
+              exit_loop_inner_radius(corridor(0, 1).p_origin, corridor(0, 1).loop_mouth,
+                                     etoile().branch(1).angle) -
+                  3.0,
+              1e-12);
   EXPECT_NEAR(corridor(0, 3).chord_nrm.x, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 3).chord_nrm.y, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 6).phi_b, deg2rad(30.0), 1e-12);
@@ -163,11 +169,14 @@ TEST(CorridorContains, VisibleChord) {
 
 TEST(CorridorContains, NextBranchArc) {
   const Roundabout& g = etoile();
-  const Corridor c = corridor(0, 1);  // Champs-Elysees -> Friedland (30.5 deg), arc at 65 m
+  // Champs-Elysees -> Friedland (30.5 deg): the arc, moved in for the loop (D47)
+  const Corridor c = corridor(0, 1);
   ASSERT_EQ(c.kind, OdKind::NextBranch);
+  const double arc = c.arc_radius;
+  ASSERT_GT(arc, 60.0);
   for (double phi = 1.0; phi < 30.0; phi += 2.0) {
-    EXPECT_FALSE(c.contains(g, polar_pt(64.9, phi), deg2rad(phi))) << phi;
-    EXPECT_TRUE(c.contains(g, polar_pt(65.1, phi), deg2rad(phi))) << phi;
+    EXPECT_FALSE(c.contains(g, polar_pt(arc - 0.1, phi), deg2rad(phi))) << phi;
+    EXPECT_TRUE(c.contains(g, polar_pt(arc + 0.1, phi), deg2rad(phi))) << phi;
     EXPECT_TRUE(c.contains(g, polar_pt(83.9, phi), deg2rad(phi))) << phi;
     EXPECT_FALSE(c.contains(g, polar_pt(50.0, phi), deg2rad(phi))) << phi;
   }
@@ -180,19 +189,25 @@ TEST(CorridorContains, NextBranchArc) {
   EXPECT_FALSE(c.contains(g, polar_pt(70.0, 20.0), c.total + 0.01));
 }
 
-TEST(CorridorContains, NextBranchLoopToANarrowExitMovesTheArcIn) {
-  // decisions.md D37: Wagram -> Mac-Mahon (4.4 m exit) keeps its deepest loop, from
-  // the entry's median point, 3 m outside the inner arc; Champs-Elysees -> Friedland
-  // (6.6 m exit) keeps the arc at 65 m
+TEST(CorridorContains, NextBranchLoopMovesTheArcIn) {
+  // decisions.md D37, D47: Wagram -> Mac-Mahon (4.4 m exit) and Champs-Elysees ->
+  // Friedland (6.6 m exit) keep their deepest loop, from the entry's median point to
+  // the loop mouth point, 3 m outside the inner arc
   const Roundabout& g = etoile();
-  const Corridor c = corridor(3, 4);
-  ASSERT_EQ(c.kind, OdKind::NextBranch);
-  const double deepest =
-      exit_loop_inner_radius(c.p_origin, exit_mouth_point(g, 4), g.branch(4).angle);
-  EXPECT_LT(deepest, 70.0);
-  EXPECT_GT(deepest, 55.0);
-  EXPECT_NEAR(c.arc_radius, std::min(65.0, deepest - 3.0), 1e-9);
-  EXPECT_NEAR(corridor(0, 1).arc_radius, 65.0, 1e-9);
+  for (const auto& [o, d] : {std::pair{3, 4}, std::pair{0, 1}}) {
+    const Corridor c = corridor(o, d);
+    ASSERT_EQ(c.kind, OdKind::NextBranch);
+    EXPECT_TRUE(c.loops);
+    const double deepest = exit_loop_inner_radius(c.p_origin, c.loop_mouth, g.branch(d).angle);
+    EXPECT_LT(deepest, 70.0);
+    EXPECT_GT(deepest, 55.0);
+    EXPECT_NEAR(c.arc_radius, std::min(65.0, deepest - 3.0), 1e-9);
+    // the loop mouth lies on the outer circle inside the exit half
+    EXPECT_NEAR(norm(c.loop_mouth), kRout, 1e-9);
+    const double lat = g.branch(d).lateral(c.loop_mouth);
+    EXPECT_LT(lat, -0.5 * g.branch(d).exit_width + 1e-9);
+    EXPECT_GT(lat, -g.branch(d).exit_width);
+  }
   CorridorParams off = etoile_scenario().params.corridor;
   off.next_branch_loop = false;
   const Params& P = etoile_scenario().params;
@@ -292,12 +307,13 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
         EXPECT_GE(norm(pl[i]), kRin - 1e-9);
         EXPECT_LE(norm(pl[i]), kRout + 1e-9);
       }
-      // interior arc points: next-branch on its arc (65 m, or moved in for the exit
-      // loop to a narrow exit, D37), invisible on the island
+      // interior arc points: next-branch on its arc (moved in from 65 m for the exit
+      // loop, D37, D47), invisible on the island
       if (c.kind == OdKind::NextBranch) {
         EXPECT_NEAR(norm(pl[1]), c.arc_radius, 1e-9);
-        EXPECT_NEAR(c.arc_radius,
-                    has_exit_arc(g, d, etoile_scenario().params.corridor) ? 62.19 : 65.0, 0.01);
+        EXPECT_TRUE(c.loops);
+        EXPECT_GT(c.arc_radius, 60.0);
+        EXPECT_LE(c.arc_radius, 65.0);  // 65 where the loop stays more than 3 m outside it
       }
       if (c.kind == OdKind::Invisible) {
         EXPECT_NEAR(norm(pl[1]), kRin, 1e-9);
@@ -509,20 +525,24 @@ TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
   {
     const Corridor c = corridor(0, 1);
     const BoundarySet set = boundary_set(g, c, Zone::Ring, deg2rad(15.0), o);
-    ASSERT_EQ(set.group_count, 6);
-    EXPECT_FALSE(set.groups[0].gated);  // entry edge or circle
-    EXPECT_TRUE(set.groups[1].gated);   // exit mouth of Friedland
+    // entry side, exit mouth, entry median, arc, island; no exit-median line across
+    // the ring for a looping OD (D47)
+    ASSERT_EQ(set.group_count, 5);
+    // entry edge or circle, waived through the exit mouth as the mouth is (D47)
+    EXPECT_TRUE(set.groups[0].gated);
+    EXPECT_TRUE(set.groups[1].gated);  // exit mouth of Friedland
     const Branch& f = g.branch(1);
     const Vec2 q = 90.0 * f.a - 2.0 * f.n;
     EXPECT_NEAR(set.groups[1].member[0].clearance(q), 6.6 - 0.95 - 2.0, 1e-9);
-    // the arc: outside 65 + margin
-    EXPECT_EQ(set.groups[4].member[0].kind, Constraint::Kind::OutsideCircle);
-    EXPECT_NEAR(set.groups[4].member[0].radius, 65.1, 1e-12);
-    EXPECT_FALSE(set.groups[4].hard);
+    // the arc: the front keeps sqrt((arc + margin)^2 + sigma^2), so the reference
+    // point keeps arc + margin (D47)
+    EXPECT_EQ(set.groups[3].member[0].kind, Constraint::Kind::OutsideCircle);
+    EXPECT_NEAR(set.groups[3].member[0].radius, std::hypot(c.arc_radius + 0.1, 4.2), 1e-12);
+    EXPECT_FALSE(set.groups[3].hard);
     // and the island, hard, should the soft arc give way
-    EXPECT_EQ(set.groups[5].member[0].kind, Constraint::Kind::OutsideCircle);
-    EXPECT_NEAR(set.groups[5].member[0].radius, o.inner_radius, 1e-12);
-    EXPECT_TRUE(set.groups[5].hard);
+    EXPECT_EQ(set.groups[4].member[0].kind, Constraint::Kind::OutsideCircle);
+    EXPECT_NEAR(set.groups[4].member[0].radius, o.inner_radius, 1e-12);
+    EXPECT_TRUE(set.groups[4].hard);
     ASSERT_EQ(set.corner_count, 2);
     EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
     EXPECT_NEAR(norm(set.corners[1].q), kRout, 1e-9);

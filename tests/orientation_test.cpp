@@ -242,9 +242,14 @@ TEST(ExitArc, SampleZoneWeightAndSteepChords) {
 TEST(ExitLoop, LoopsInwardFromTheOuterCircleAndArrivesAlongTheAxis) {
   ExitApproach ea = etoile_like_exit();
   const Vec2 m = ea.mouth;
-  // past the mouth along the axis or on its counter-clockwise side: none
-  EXPECT_FALSE(exit_loop_sample(m + Vec2{0.5, -3.0}, ea).valid);
+  // on its counter-clockwise side: none
   EXPECT_FALSE(exit_loop_sample(m + Vec2{-3.0, 0.5}, ea).valid);
+  // beyond the mouth along the axis but clockwise of it, where the rear axle of a
+  // vehicle entering right beside its exit still is (D47): the circle loops back
+  // round by more than a half turn, so it starts heading inbound
+  const ExitLoopSample beyond = exit_loop_sample(m + Vec2{0.5, -3.0}, ea);
+  ASSERT_TRUE(beyond.valid);
+  EXPECT_GT(std::abs(wrap_pi(beyond.heading - ea.theta_axis)), 0.5 * kPi);
   // on the outer circle 25 deg upstream (an entry of the branch before): the arc
   // would hold the steep chord at 45 deg (heading along the ring's tangent), the
   // loop heads into the ring, more than 90 deg from the axis

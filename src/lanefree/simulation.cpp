@@ -217,8 +217,9 @@ void Simulation::release() {
 
 bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v) {
   if (v <= 0.0 || dot(p, p) > g.outer_radius() * g.outer_radius()) return false;
-  // (4): s is the heading's deviation from the counter-clockwise tangent
-  return std::cos(to_polar(p.x, p.y, theta).s) < 0.0;
+  // (4): s is the heading's deviation from the counter-clockwise tangent; within
+  // kRadialTolerance of radial a vehicle crosses the circulation (entering, leaving)
+  return std::cos(to_polar(p.x, p.y, theta).s) < -std::sin(kRadialTolerance);
 }
 
 bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {

@@ -82,9 +82,8 @@ struct Audit {
   std::int64_t wrong_exits = 0;
   // vehicle-steps moving against the circulation on the ring: a vehicle in a ring
   // phase with its reference point inside the outer circle, v > 0 and the heading
-  // more than 90 deg from the counter-clockwise tangent (|s| > pi/2 in (4)); a
-  // leaver already in its exit branch's phase may point a little clockwise of
-  // radial as it straightens along the axis, and is not counted
+  // more than 105 deg from the counter-clockwise tangent (|s| > pi/2 + 15 deg in
+  // (4), wrong_way()); entering and leaving vehicles cross the circulation radially
   std::int64_t wrong_way_steps = 0;
   std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
   std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
@@ -132,9 +131,14 @@ struct Row {
 std::vector<size_t> stop_lines_to_lift(const WorldState& s, std::span<const int> index_of,
                                        double slow);
 
+// rad: a heading within this of radial crosses the circulation rather than going
+// against it (an entering or leaving vehicle, its nose a little clockwise of radial)
+inline constexpr double kRadialTolerance = 15.0 * kPi / 180.0;
+
 // Wrong-way travel, a hard failure of the audit (counted for vehicles in a ring
 // phase): moving (v > 0) with the reference point inside the outer circle and the
-// heading more than 90 deg from the counter-clockwise tangent.
+// heading more than 90 deg + kRadialTolerance from the counter-clockwise tangent,
+// i.e. going clockwise at more than sin(15 deg) = 26 % of its speed.
 bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v);
 
 // D38: a vehicle in the exit-branch phase with both axles (reference point p and
