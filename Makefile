@@ -20,6 +20,9 @@
 #                    for 1200 s each, into $(GEOMETRIES_DIR); prints the table, writes
 #                    results.csv and capacity.png (exit 1 when a target is missed)
 #                      make verify-geometries [GEOMETRIES_SEEDS='101 102'] [GEOMETRIES_ARGS='--duration 120']
+#   make verify-lone every OD of 30 generated roundabouts, a lone vehicle at a time from three
+#                    lateral positions, held to the whole bar (LANEFREE_FULL_BAR=1; make test
+#                    runs the same trips as a ratchet on the counts measured on 2026-12-17)
 #   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
 #   make bench       run the benchmarks of the Release build
 #   make format      clang-format -i the C++ sources in src tests bench
@@ -139,6 +142,10 @@ verify: deps build
 verify-geometries: deps build
 	$(PYTHON) scripts/verify_geometries.py --bin $(BUILD_DIR)/lanefree --out $(GEOMETRIES_DIR) \
 	    $(if $(strip $(GEOMETRIES_SEEDS)),--seeds $(GEOMETRIES_SEEDS)) $(GEOMETRIES_ARGS)
+
+# the lone-vehicle bar over generated roundabouts, every count zero (exit 1 when it fails)
+verify-lone: deps build
+	LANEFREE_FULL_BAR=1 ./$(BUILD_DIR)/lanefree_tests --gtest_filter='Generated/LoneVehicles.*'
 
 # the two policies' diagrams overlaid (runs made by `make run` and
 # `make run SCENARIO=scenarios/etoile-rush-entering.toml`)
