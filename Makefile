@@ -61,7 +61,7 @@ COMPARE_OUT    ?= runs/compare
 FORMAT_DIRS := src tests bench
 
 .PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify \
-        verify-geometries compare bench format format-check clean
+        verify-geometries verify-lone compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
