@@ -152,7 +152,12 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   const double a = (p.b - 1.0 / (r * r)) * v * v * std::max(ce, 0.0) + omega_star * v / r + p.A / (gap * gap);
   // (13) u = v cos(s)/r - (mu sin e + (b F sin e + Lambda) v - M) / a  (D9)
   const double se = std::sin(e);
-  double u_fb = -(g.mu2 * se + (p.b * out.F * se + Lambda) * v - M) / a;
+  // D49: the b F sin(e) term compensates the yaw effect of the acceleration the
+  // vehicle will have, which the input limits hold to [F_min, F_max]: a law far
+  // above its limit (a fast vehicle entering, F = -20 m/s^2) would otherwise turn
+  // the steering round, towards the clockwise side
+  const double F_applied = std::clamp(out.F, vp.F_min, vp.F_max);
+  double u_fb = -(g.mu2 * se + (p.b * F_applied * se + Lambda) * v - M) / a;
   // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
   // chatter at low speed: a correction toward s_d stops at s_d within one step
   if (dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;
