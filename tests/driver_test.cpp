@@ -1,0 +1,84 @@
+// The driver on its own: observation in, command out, on a generated roundabout,
+// without a Simulation.
+#include "lanefree/driver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "lanefree/generator.hpp"
+#include "lanefree/scenario_io.hpp"
+
+namespace lanefree {
+namespace {
+
+TEST(TurnBrakingBound, BrakesOnTheCurveOnceItNeedsTheDeceleration) {
+  const double inf = std::numeric_limits<double>::infinity();
+  // already at or below the turn's speed: no bound
+  EXPECT_EQ(turn_braking_bound(5.0, 5.0, 10.0, 0.0, -4.0), inf);
+  EXPECT_EQ(turn_braking_bound(4.0, 5.0, 10.0, 0.0, -4.0), inf);
+  // 12 -> 6 m/s over 54 m needs (144 - 36) / 108 = 1 m/s^2
+  EXPECT_NEAR(turn_braking_bound(12.0, 6.0, 54.0, 0.0, -4.0), -1.0, 1e-12);
+  EXPECT_NEAR(turn_braking_bound(12.0, 6.0, 54.0, 1.0, -4.0), -1.0, 1e-12);
+  // under the deceleration from which it brakes: not yet
+  EXPECT_EQ(turn_braking_bound(12.0, 6.0, 54.0, 1.5, -4.0), inf);
+  // never beyond what the vehicle can do, and at the turn itself at once
+  EXPECT_EQ(turn_braking_bound(12.0, 6.0, 5.0, 0.0, -4.0), -4.0);
+  EXPECT_EQ(turn_braking_bound(12.0, 6.0, 0.0, 0.0, -4.0), -4.0);
+}
+
+// a lone vehicle on the entry branch of `origin`, `along` m out on the axis at the
+// middle of the entry half, heading inbound at speed v, bound for `destination`
+EgoContext entering(const Model& m, int origin, int destination, double along, double v) {
+  const Branch& b = m.geometry.branch(origin);
+  const Vec2 p = along * b.a + 0.5 * b.entry_width * b.n;
+  EgoContext e{};
+  e.obs = {p.x, p.y, wrap_pi(b.angle + kPi), v};
+  e.phase = Phase::EntryBranch;
+  e.origin = origin;
+  e.destination = destination;
+  e.leaving_by = -1;
+  e.progress = wrap_pi(std::atan2(p.y, p.x) - b.angle);
+  e.lapping = false;
+  e.s_d = 0.0;
+  e.s_d_rate = 0.0;
+  e.rho_sec = 0.0;
+  e.line_lifted = false;
+  e.motion.p = p;
+  e.motion.front = p + m.params().vehicle.length * unit(e.obs.theta);
+  e.motion.theta = e.obs.theta;
+  e.motion.v = v;
+  return e;
+}
+
+TEST(Driver, DecidesFromItsObservationAloneOnAGeneratedRoundabout) {
+  // seed 13: R 18 / 38.2 m, 16 branches; OD 1 -> 2 is a next-branch OD that loops
+  const std::uint64_t seed = 13;
+  const ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  const Model m(sc);
+  ASSERT_TRUE(m.corridor(1, 2).loops);
+  const VehicleParams& vp = sc.params.vehicle;
+  const double R = m.geometry.outer_radius();
+  // far out at v*: the loop's braking curve already holds it below the NLFC's F
+  const EgoContext far = entering(m, 1, 2, R + 40.0, 12.0);
+  const Decision d = decide(m, far, {});
+  EXPECT_LT(d.F, 0.0) << "brakes for the loop ahead";
+  EXPECT_GE(d.F, vp.F_min);
+  EXPECT_LT(d.v_desired, 12.0);
+  EXPECT_LE(std::abs(d.delta), deg2rad(vp.delta_max_deg));
+  // a pure function: the same observation gives the same command
+  const Decision again = decide(m, far, {});
+  EXPECT_EQ(d.F, again.F);
+  EXPECT_EQ(d.delta, again.delta);
+  // slow already: no braking for the turn
+  const Decision slow = decide(m, entering(m, 1, 2, R + 40.0, 2.0), {});
+  EXPECT_GT(slow.F, d.F);
+  // an invisible OD from the same spot brakes later (no loop ahead)
+  const EgoContext far_od = entering(m, 1, 9, R + 40.0, 12.0);
+  ASSERT_EQ(m.corridor(1, 9).kind, OdKind::Invisible);
+  EXPECT_GT(decide(m, far_od, {}).F, d.F);
+}
+
+}  // namespace
+}  // namespace lanefree
