@@ -294,15 +294,11 @@ TEST(SimulationExitArc, NarrowExitsAreReachedCloserToTheirAxis) {
     std::printf("%d -> %d: %.1f deg off the axis with the arc, %.1f deg without\n", ods[k].first,
                 ods[k].second, rad2deg(with_arc[k]), rad2deg(without[k]));
     EXPECT_GE(with_arc[k], 0.0) << "never crossed the mouth";
-    // D47 dropped the exit-median line across the ring for arc ODs and brakes them
-    // before the arc's zone: measured 31.8-35.1 deg here (30.9-32.4 deg with the
-    // line), for a hundred fewer lone-vehicle failures on generated roundabouts;
-    // the sum below keeps the arc's gain over the whole set
-    EXPECT_LT(with_arc[k], deg2rad(36.0));
+    EXPECT_LT(with_arc[k], deg2rad(35.0));
     sum_with += with_arc[k];
     sum_without += without[k];
   }
-  EXPECT_LT(sum_with, 0.85 * sum_without);
+  EXPECT_LT(sum_with, 0.8 * sum_without);
 }
 
 TEST(SimulationPhases, ALeaverTurnedBackOntoTheRingIsHandedBack) {

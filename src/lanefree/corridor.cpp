@@ -154,6 +154,14 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.approach_nrm = nrm;
   }
   c.exit_arc = c.kind != OdKind::NextBranch && has_exit_arc(g, destination, cp);
+  // D47: the arc ends on the half's centre line; its front runs sqrt(rho^2 + sigma^2)
+  // - rho outside the rear's circle, so the body's left side reaches that sweep +
+  // w/2 + margin beyond the centre line: past the median when the half is narrower
+  // than twice that (3.97 m for the paper's vehicle and rho = 8 m; the Etoile's
+  // narrow halves are 4.40 m)
+  const double rho = cp.exit_arc_radius;
+  const double sweep = std::hypot(rho, off.length) - rho;
+  c.arc_crosses_median = c.exit_arc && bd.exit_width < 2.0 * (sweep + off.line);
   return c;
 }
 
@@ -314,9 +322,9 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     return set;
   }
   if (near_entry) set.add(single(entry_median, zone == Zone::EntryBranch));
-  // a looping OD's circle and an exit arc keep clockwise of the mouth point by
-  // construction, and the median's line across the ring would cut them short (D47)
-  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops && !c.exit_arc)
+  // a looping OD's circle, and an exit arc into a half too narrow for the front's
+  // sweep on it, cross the median's line across the ring by construction (D47)
+  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops && !c.arc_crosses_median)
     set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
   if (lapping) {

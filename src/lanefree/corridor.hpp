@@ -89,6 +89,7 @@ struct Corridor {
   bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
   Vec2 loop_mouth;          // where the loop meets the outer circle, along the axis (D47)
   bool exit_arc = false;    // reaches a narrow exit on the exit arc (D33)
+  bool arc_crosses_median = false;  // and the body's sweep on the arc reaches past the median (D47)
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
