@@ -80,5 +80,29 @@ TEST(Driver, DecidesFromItsObservationAloneOnAGeneratedRoundabout) {
   EXPECT_GT(decide(m, far_od, {}).F, d.F);
 }
 
+TEST(Driver, AFrontOffTheRoadBrakesToAStop) {
+  // D50: off the ring in a gap between two mouths, heading outward: it cannot drive on
+  const std::uint64_t seed = 13;
+  const ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  const Model m(sc);
+  const Branch& b1 = m.geometry.branch(1);
+  const Branch& b2 = m.geometry.branch(2);
+  const double gap = 0.5 * (b1.entry_corner + b2.exit_corner);  // polar angle between the two mouths
+  const Vec2 p = (m.geometry.outer_radius() - 2.0) * unit(gap);
+  EgoContext e = entering(m, 1, 2, 0.0, 5.0);
+  e.obs = {p.x, p.y, gap, 5.0};
+  e.phase = Phase::Rotating;
+  e.motion.p = p;
+  e.motion.front = p + sc.params.vehicle.length * unit(gap);
+  ASSERT_FALSE(m.geometry.on_road(e.motion.front));
+  const Decision d = decide(m, e, {});
+  EXPECT_TRUE(d.contained);
+  EXPECT_EQ(d.F, sc.params.vehicle.F_min);
+  // on the ring, heading along it: not contained
+  EgoContext ok = e;
+  ok.obs.theta = gap + 0.5 * kPi;
+  EXPECT_FALSE(decide(m, ok, {}).contained);
+}
+
 }  // namespace
 }  // namespace lanefree

@@ -297,6 +297,14 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
       }
     }
   }
+  // D50: containment. A vehicle whose front axle has left the drivable area (off
+  // the ring and outside every branch strip) brakes to a stop and stays there: it
+  // can only leave the network through an exit, and the audit counts it (body off
+  // the road, unfinished trip) instead of losing it
+  if (!g.on_road(pf)) {
+    F = vp.F_min;
+    d.contained = true;
+  }
   // input limits
   const double dmax = deg2rad(vp.delta_max_deg);
   double delta = std::atan(c * vp.length);

@@ -30,6 +30,7 @@ struct Decision {
   bool safety_active = false;
   bool numerical = false;
   bool line_held = false;  // the stop line of D19 lowered F
+  bool contained = false;  // the front axle is off the road: braked to a stop (D50)
   double F_bound =
       std::numeric_limits<double>::infinity();  // the safety law's and stop line's bound on F
   int conflict = 0;

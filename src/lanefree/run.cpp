@@ -95,6 +95,7 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["boundary_active_vehicle_steps"] = a.boundary_active;
   j["bounds_crossed_vehicle_steps"] = a.bounds_crossed;
   j["stopped_in_step"] = a.stopped_in_step;
+  j["containment_stop_vehicle_steps"] = a.containment_stops;
   nlohmann::json dev;
   for (int p = 0; p < 5; ++p) dev[to_string(static_cast<Phase>(p))] = rad2deg(a.max_dev[p]);
   j["max_orientation_deviation_deg"] = dev;

@@ -516,6 +516,7 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.bounds_crossed += d.crossed;
     audit_.safety_active += d.safety_active;
     audit_.numerical_issues += d.numerical;
+    audit_.containment_stops += d.contained;
   }
   guard_contacts(newF, newDelta, {});
   // vehicle id -> index, for the stages that follow a conflict to its vehicle

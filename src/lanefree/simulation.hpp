@@ -97,6 +97,7 @@ struct Audit {
   std::int64_t bounds_crossed = 0;      // vehicle-steps with crossing bounds (D10)
   std::int64_t stopped_in_step = 0;     // vehicle-steps where braking reached v = 0 inside the step
   std::int64_t numerical_issues = 0;    // non-finite controller outputs replaced by safe values
+  std::int64_t containment_stops = 0;  // vehicle-steps braked because the front axle was off the road (D50)
   // orientation deviation from the desired one, per phase (rad)
   double max_dev[5] = {0, 0, 0, 0, 0};
   std::int64_t dev_beyond_theta = 0;    // vehicle-steps with |deviation| > that phase's Theta
