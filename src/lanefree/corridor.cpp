@@ -56,6 +56,10 @@ ConstraintGroup single(Constraint c, bool hard) {
 
 namespace {
 
+// D47: on a circle of radius rho the rear axle's path, the front axle runs on the
+// concentric circle of radius sqrt(rho^2 + sigma^2): this far outside it (m)
+double front_sweep(double rho, double sigma) { return std::hypot(rho, sigma) - rho; }
+
 ConstraintGroup mouth(Constraint edge, Constraint outer, Constraint median) {
   ConstraintGroup g;
   g.member[0] = edge;
@@ -160,7 +164,7 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   // than twice that (3.97 m for the paper's vehicle and rho = 8 m; the Etoile's
   // narrow halves are 4.40 m)
   const double rho = cp.exit_arc_radius;
-  const double sweep = std::hypot(rho, off.length) - rho;
+  const double sweep = front_sweep(rho, off.length);
   c.arc_crosses_median = c.exit_arc && bd.exit_width < 2.0 * (sweep + off.line);
   return c;
 }
@@ -185,7 +189,7 @@ Vec2 loop_mouth_point(const Roundabout& g, int branch, Vec2 from, const BodyOffs
   const Branch& b = g.branch(branch);
   const double R = g.outer_radius();
   const double rho = 0.5 * norm(exit_mouth_point(g, branch) - from);
-  const double sweep = std::hypot(rho, off.length) - rho;
+  const double sweep = front_sweep(rho, off.length);
   const double lat = std::max(-b.exit_width + off.line, -0.5 * (b.exit_width + sweep));
   return std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
 }
