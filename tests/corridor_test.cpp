@@ -507,6 +507,46 @@ TEST(CorridorBoundarySet, EntryBranchZone) {
   EXPECT_DOUBLE_EQ(corridor(0, 1).entry_lateral_min, 0.0);
 }
 
+// D51: a leaver's front corner reaches hypot(L, w/2) from its rear axle, which
+// the exit-edge bound keeps w/2 + margin inside the edge: past the median of a
+// half narrower than hypot(4.2, 0.85) + 0.95 = 5.2351 m. The Etoile's Iena and
+// Mac-Mahon (4.40 m) get the difference as an apron at the mouth; a wide exit none
+TEST(CorridorBoundarySet, EntryApronOfNarrowExits) {
+  const Roundabout& g = etoile();
+  const BodyOffsets o = etoile_offsets();
+  const double reach = std::hypot(4.2, 0.85) + 0.95;
+  EXPECT_DOUBLE_EQ(entry_apron_clearance(g.branch(0), o), 0.0);  // Champs-Elysees, 13.92 m
+  const int iena = 10;
+  ASSERT_NEAR(g.branch(iena).exit_width, 4.40, 1e-12);
+  EXPECT_NEAR(entry_apron_clearance(g.branch(iena), o), reach - 4.40, 1e-12);
+  // capped so that the entry half keeps half its spare width, the slope into the
+  // ring (one body length further at the same rate) included
+  Branch narrow = g.branch(iena);
+  narrow.exit_width = 3.0;
+  narrow.entry_width = 3.2;
+  EXPECT_NEAR(entry_apron_clearance(narrow, o), 0.5 * (3.2 - 1.9) / 1.25, 1e-12);
+
+  // the apron line: apron + 0.95 from the median at the mouth, 0.95 at 4 body
+  // lengths (16.8 m) out, binding as firmly as the median
+  const Corridor c = corridor(iena, 3);
+  ASSERT_NEAR(c.entry_apron, reach - 4.40, 1e-12);
+  const BoundarySet set = boundary_set(g, c, Zone::EntryBranch, 0.02, o);
+  const Branch& b = g.branch(iena);
+  const ConstraintGroup& apron = set.groups[static_cast<size_t>(set.group_count - 1)];
+  EXPECT_TRUE(apron.hard);
+  ASSERT_EQ(apron.count, 1);
+  const Constraint& line = apron.member[0];
+  EXPECT_NEAR(line.clearance(kRout * b.a + (0.95 + c.entry_apron) * b.n), 0.0, 1e-9);
+  EXPECT_NEAR(line.clearance((kRout + 16.8) * b.a + 0.95 * b.n), 0.0, 1e-9);
+  EXPECT_GT(line.clearance((kRout + 30.0) * b.a + 0.95 * b.n), 0.0);  // the median binds there
+  EXPECT_LT(line.clearance(kRout * b.a + 0.95 * b.n), 0.0);
+  // switched off, and on a wide exit's entry: the groups of before
+  CorridorParams cp = etoile_scenario().params.corridor;
+  cp.entry_apron = false;
+  EXPECT_DOUBLE_EQ(make_corridor(g, iena, 3, cp, o).entry_apron, 0.0);
+  EXPECT_EQ(boundary_set(g, corridor(0, 6), Zone::EntryBranch, 0.02, o).group_count, 2);
+}
+
 TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
   const Roundabout& g = etoile();
   const BodyOffsets o = etoile_offsets();

@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "lanefree/generator.hpp"
+#include "lanefree/orientation.hpp"
 #include "lanefree/scenario_io.hpp"
 
 namespace lanefree {
@@ -102,6 +103,37 @@ TEST(Driver, AFrontOffTheRoadBrakesToAStop) {
   EgoContext ok = e;
   ok.obs.theta = gap + 0.5 * kPi;
   EXPECT_FALSE(decide(m, ok, {}).contained);
+}
+
+// D52: seed 13's OD 10 -> 11 (18.1 deg apart, R_out 38.2 m) loops; from the entry
+// half's median side the loop is wider than from its far side. A loop is driven
+// only where its radius is at least L / tan(0.7 delta_max) = 4.2 / tan(35 deg) = 6.0 m
+TEST(Driver, ALoopTighterThanTheVehicleCanSteerIsNotDriven) {
+  const std::uint64_t seed = 13;
+  const ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  const Model m(sc);
+  ASSERT_TRUE(m.corridor(10, 11).loops);
+  const Branch& b = m.geometry.branch(10);
+  const double R = m.geometry.outer_radius();
+  const double tightest = 4.2 / std::tan(deg2rad(35.0));
+  // the rear axle's crossing of the outer circle at lateral `lat`: the loop's radius there
+  auto radius_from = [&](double lat) {
+    const Vec2 at = std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
+    ExitApproach ea = m.exit_arcs[11].approach;
+    ea.mouth = m.corridor(10, 11).loop_mouth;
+    return exit_loop_sample(at, ea).radius;
+  };
+  const Vec2 far_side = (R + 20.0) * b.a + 3.64 * b.n;
+  EXPECT_LT(radius_from(3.64), tightest);
+  EXPECT_TRUE(loop_too_tight(m, 10, 11, far_side));
+  // on the median side the loop is wider; it is driven where it reaches 6.0 m
+  const bool wide = radius_from(1.0) >= tightest;
+  EXPECT_EQ(loop_too_tight(m, 10, 11, (R + 20.0) * b.a + 1.0 * b.n), !wide);
+  // not a looping OD, or the rule off: never
+  EXPECT_FALSE(loop_too_tight(m, 10, 13, far_side));
+  ScenarioDef off = sc;
+  off.params.corridor.loop_steer_share = 0.0;
+  EXPECT_FALSE(loop_too_tight(Model(off), 10, 11, far_side));
 }
 
 }  // namespace

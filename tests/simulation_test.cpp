@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/generator.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -420,6 +421,34 @@ TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {
     sum_without += without[k];
   }
   EXPECT_LT(sum_with, 0.5 * sum_without);
+}
+
+// D52: on generated roundabout 13 (R 18 / 38.2 m, 16 branches) the loop of OD
+// 10 -> 11 from 3.64 m off the median is tighter than the vehicle can steer; it
+// goes round once more by plan and leaves by its exit, no exit missed. With the
+// rule off, it misses the exit (the lap of D39) on the same trip
+TEST(SimulationPlannedLap, ATooTightLoopGoesRoundOnceAndLeavesByItsExit) {
+  const std::uint64_t seed = 13;
+  ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  sc.params.simulation.duration = 200.0;
+  sc.demand.vehicles = {demand(0.0, 10, 11, 3.64)};
+  sc.demand.explicit_count = 1;
+  const Outcome o = run(sc);
+  ASSERT_EQ(o.trips.size(), 1u);
+  EXPECT_TRUE(o.trips[0].planned_lap);
+  EXPECT_EQ(o.trips[0].exit_branch, 11);
+  EXPECT_EQ(o.audit.missed_exits, 0);
+  EXPECT_EQ(o.audit.offroad_steps, 0);
+  EXPECT_EQ(o.audit.wrong_way_steps, 0);
+  EXPECT_EQ(o.audit.corridor_violations, 0);
+  EXPECT_EQ(o.audit.dev_beyond_theta, 0);
+  // about a whole lap of the outer circle (240 m) further than the loop would be
+  EXPECT_GT(o.trips[0].distance, 2.0 * kPi * 25.0);
+  ScenarioDef off = sc;
+  off.params.corridor.loop_steer_share = 0.0;
+  const Outcome o_off = run(off);
+  EXPECT_FALSE(o_off.trips[0].planned_lap);
+  EXPECT_GE(o_off.audit.missed_exits, 1);
 }
 
 TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {

@@ -158,6 +158,7 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.approach_nrm = nrm;
   }
   c.exit_arc = c.kind != OdKind::NextBranch && has_exit_arc(g, destination, cp);
+  if (cp.entry_apron) c.entry_apron = entry_apron_clearance(bo, off);
   // D47: the arc ends on the half's centre line; its front runs sqrt(rho^2 + sigma^2)
   // - rho outside the rear's circle, so the body's left side reaches that sweep +
   // w/2 + margin beyond the centre line: past the median when the half is narrower
@@ -167,6 +168,18 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   const double sweep = front_sweep(rho, off.length);
   c.arc_crosses_median = c.exit_arc && bd.exit_width < 2.0 * (sweep + off.line);
   return c;
+}
+
+double entry_apron_clearance(const Branch& b, const BodyOffsets& off) {
+  // a leaver whose rear axle is at its exit-edge bound (off.line inside the edge)
+  // can put its front corner hypot(L, w/2) from there across the half, the most a
+  // rectangle reaches from the rear edge's midpoint: past the median by that less
+  // the half's width. The apron line slopes from the mouth into the ring at the
+  // same rate, so the front may meet it up to one body length further in
+  const double reach = std::hypot(off.length, 0.5 * off.width) + off.line - b.exit_width;
+  if (reach <= 0.0) return 0.0;
+  const double spare = std::max(0.0, b.entry_width - 2.0 * off.line);
+  return std::min(reach, 0.5 * spare / (1.0 + 1.0 / kApronDepth));
 }
 
 Vec2 exit_mouth_point(const Roundabout& g, int branch) {
@@ -203,14 +216,16 @@ bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp) {
   return g.branch(branch).exit_width < cp.exit_arc_width;
 }
 
-bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lapping) const {
+bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lapping, bool planned_lap) const {
   const double R = g.outer_radius();
   const double r = norm(p);
   if (r > R) {
     const Branch& bo = g.branch(origin);
     const Branch& bd = g.branch(destination);
     const double lo = bo.lateral(p);
-    if (!lapping && bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width && progress < 0.5 * kPi)
+    const double since_entry = planned_lap ? progress + kTwoPi : progress;
+    if ((!lapping || planned_lap) && bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width &&
+        since_entry < 0.5 * kPi)
       return true;
     const double ld = bd.lateral(p);
     return bd.along(p) > 0.0 && ld <= 0.0 && ld >= -bd.exit_width && progress > total - 0.5 * kPi;
@@ -275,7 +290,7 @@ double outside_circle_front_radius(double r, const BodyOffsets& o) {
 }
 
 BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
-                         const BodyOffsets& off, bool lapping) {
+                         const BodyOffsets& off, bool lapping, bool planned_lap) {
   BoundarySet set;
   const Branch& bo = g.branch(c.origin);
   const Branch& bd = g.branch(c.destination);
@@ -290,7 +305,8 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   const Vec2 q_out = std::sqrt(R * R - bd.exit_width * bd.exit_width) * bd.a - bd.exit_width * bd.n;
 
   const double psi = front_progress;
-  const bool near_entry = zone == Zone::EntryBranch || (!lapping && psi < kEntryWindow);
+  const double since_entry = planned_lap ? psi + kTwoPi : psi;
+  const bool near_entry = zone == Zone::EntryBranch || ((!lapping || planned_lap) && since_entry < kEntryWindow);
   const bool near_exit = zone == Zone::ExitBranch || psi > c.total - kEntryWindow;
 
   // right side: the road edge, united with the branch edge at each own mouth
@@ -326,6 +342,14 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     return set;
   }
   if (near_entry) set.add(single(entry_median, zone == Zone::EntryBranch));
+  if (zone == Zone::EntryBranch && c.entry_apron > 0.0) {
+    // D51: the line through the mouth at entry_apron beyond the median's offset line
+    // and through the median's offset line kApronDepth body lengths out
+    const double depth = kApronDepth * off.length;
+    const Vec2 at_mouth = R * bo.a + (off.line + c.entry_apron) * bo.n;
+    const Vec2 nrm = c.entry_apron * bo.a + depth * bo.n;
+    set.add(single(half_plane(at_mouth, (1.0 / norm(nrm)) * nrm), true));
+  }
   // a looping OD's circle, and an exit arc into a half too narrow for the front's
   // sweep on it, cross the median's line across the ring by construction (D47)
   if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops && !c.arc_crosses_median)

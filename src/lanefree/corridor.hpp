@@ -98,15 +98,27 @@ struct Corridor {
   // m from the median: lowest lateral position on the entry branch from which the
   // ring part can be reached (visible ODs: mouth_clearance / tan(total/2)); 0 otherwise
   double entry_lateral_min = 0.0;
+  // m, D51: the extra clearance from the median that an entering body keeps at the
+  // entry mouth (0: none); it tapers to 0 at kApronDepth body lengths out
+  double entry_apron = 0.0;
 
   // Reference point inside the corridor; `progress` is the vehicle's unwrapped
   // counter-clockwise angle from the origin axis (needed for U-turns). `lapping`:
   // going round again after a missed exit (D39), when the corridor is the whole
   // ring and the destination's exit half.
-  bool contains(const Roundabout& g, Vec2 p, double progress, bool lapping = false) const;
+  // `planned_lap` (D52): a lap planned on the entry branch, progress taken back by
+  // 2 pi there: the entry half is still the corridor's on the way in.
+  bool contains(const Roundabout& g, Vec2 p, double progress, bool lapping = false,
+                bool planned_lap = false) const;
   // Inner boundary on the ring as a polyline (for figures).
   std::vector<Vec2> inner_polyline(const Roundabout& g, int samples_per_rad = 40) const;
 };
+
+// D51: the leaver's front-corner reach past the median at the mouth of branch `b`
+// (0 when its exit half holds it), capped so that the entry half keeps half its
+// spare width; and how many body lengths out from the mouth the clearance tapers
+inline constexpr double kApronDepth = 4.0;
+double entry_apron_clearance(const Branch& b, const BodyOffsets& off);
 
 // m from the entry edge kept at release by vehicles of visible ODs, which turn
 // right at once after the mouth corner (D11)
@@ -145,7 +157,9 @@ double outside_circle_front_radius(double r, const BodyOffsets& o);
 // whose front point has unwrapped progress `front_progress` (rad from the origin axis).
 // `lapping` (D39): after a missed exit the OD's inner boundary and the entry mouth
 // no longer apply; the island, the outer circle and the destination mouth do.
+// `planned_lap` (D52): the lap was planned before entering (its progress was taken
+// back by 2 pi on the entry branch), so the entry mouth applies as it would without.
 BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, double front_progress,
-                         const BodyOffsets& off, bool lapping = false);
+                         const BodyOffsets& off, bool lapping = false, bool planned_lap = false);
 
 }  // namespace lanefree

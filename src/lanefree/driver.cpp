@@ -141,8 +141,22 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
   const double s27 = rem_start > 0.0 ? desired_deviation(alpha, r, phi, rem_start, g.inner_radius(),
                                                          ea->start_radius)
                                      : 0.0;
-  if (!arc.in_zone) return s27;
+  // D52: a lap planned before the exit passes its arc's zone once on the way round
+  if (!arc.in_zone || remaining > kPi) return s27;
   return wrap_pi(s27 + arc.weight * wrap_pi(arc.heading - (circular + s27)));
+}
+
+bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p) {
+  const double share = m.params().corridor.loop_steer_share;
+  if (share <= 0.0) return false;
+  const std::optional<ExitApproach> loop = exit_loop_of(m, origin, destination, false);
+  if (!loop) return false;
+  const ExitLoopSample ls = exit_loop_sample(loop_start(m.geometry, origin, p), *loop);
+  if (!ls.valid) return false;
+  // the rear axle's radius at steering angle delta is L / tan(delta) (8)
+  const VehicleParams& vp = m.params().vehicle;
+  const double tightest = vp.length / std::tan(share * deg2rad(vp.delta_max_deg));
+  return ls.radius < tightest;
 }
 
 Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
@@ -165,6 +179,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   double F_turn = std::numeric_limits<double>::infinity();  // D47's bound on F for a turn ahead
   const std::optional<ExitApproach> exit_loop = exit_loop_of(m, ego.origin, ego.destination, ego.lapping);
   const Model::ExitArc* exit_arc = ring ? narrow_exit_of(m, ego.destination) : nullptr;
+  // D52: on a planned lap the exit's arc is not this lap's while more than half a turn is left
+  if (ego.planned_lap && cor.exit_total - ego.progress > kPi) exit_arc = nullptr;
   if (exit_loop && ego.phase != Phase::ExitBranch) {
     // D37: at most sqrt(a r) on the loop of radius r, and on the entry branch at
     // most what brakes to it at a/2 by the outer circle; there the loop is the one
@@ -258,7 +274,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const Vec2 pf = p + vp.length * unit(ego.obs.theta);
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
   BoundarySet set =
-      boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping);
+      boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping, ego.planned_lap);
   add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);
   double c = nl.tan_delta / vp.length;

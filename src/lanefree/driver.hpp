@@ -50,6 +50,7 @@ struct EgoContext {
   double rho_sec;   // density of the sector ahead of the own entrance (entering vehicles)
   bool line_lifted;  // the stop line of D19 no longer holds this vehicle
   MotionObs motion;
+  bool planned_lap = false;  // on the lap planned before entering, no exit missed since (D52)
 };
 
 // Everything the ego senses of the others this step.
@@ -71,6 +72,12 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn);
 // left to the exit point (rad); `lapping`: going round again after a missed exit (D39).
 double ring_deviation(const Model& m, double alpha, int origin, int destination, bool lapping,
                       Vec2 p, double remaining);
+
+// D52: is the next-branch loop of (origin, destination), from where the rear axle
+// at p crosses (or is inside) the outer circle, tighter than the radius at which
+// the vehicle needs corridor.loop_steer_share of its steering lock? false where
+// the OD does not loop
+bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p);
 
 // D47: a bound on the acceleration (m/s^2) ahead of a turn: once the constant
 // deceleration that brings speed v down to v_turn over `distance` m reaches

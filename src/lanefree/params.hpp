@@ -138,6 +138,15 @@ struct CorridorParams {
   // vehicle that reaches the mouth point along the axis, its corridor's inner arc
   // moved in to hold that loop (decisions.md D37); false: (27) alone, as before
   bool next_branch_loop = true;
+  // entering vehicles keep off the median near the mouth of a branch whose exit half
+  // is narrower than a leaver's front-corner reach, by a clearance that tapers from
+  // the mouth to 4 body lengths out (decisions.md D51); false: the median alone
+  bool entry_apron = true;
+  // a next-branch loop is driven only where its radius needs at most this share of
+  // the steering lock, the rest being the controller's authority to correct; a
+  // vehicle whose loop would be tighter goes round once more instead (decisions.md
+  // D52); 0 switches the rule off
+  double loop_steer_share = 0.7;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C

@@ -132,6 +132,8 @@ void corridor_fields(P& p, F& f) {
   f("exit_arc_radius", p.exit_arc_radius);
   f("exit_arc_accel", p.exit_arc_accel);
   f("next_branch_loop", p.next_branch_loop);
+  f("entry_apron", p.entry_apron);
+  f("loop_steer_share", p.loop_steer_share);
 }
 
 template <class P, class F>
@@ -794,6 +796,7 @@ void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
             fmt::format("a number <= corridor.alpha_max ({})", num(co.alpha_max)),
             {"corridor.alpha_min", "corridor.alpha_max"});
   c.open("corridor.next_arc_fraction", co.next_arc_fraction, 0.0, 1.0);
+  c.closed("corridor.loop_steer_share", co.loop_steer_share, 0.0, 1.0);
 
   const auto& d = p.density;
   c.positive("density.L", d.L);

@@ -239,8 +239,14 @@ void Simulation::update_phases() {
   for (size_t i = 0; i < state_.size(); ++i) {
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& c = m.corridor(t.origin, t.destination);
-    const bool lapping = t.lapping();
     const Vec2 p{state_.x[i], state_.y[i]};
+    // D52: on its entry branch, a vehicle whose loop from where its rear axle will
+    // cross the outer circle is tighter than it can steer goes round once more
+    if (state_.phase[i] == Phase::EntryBranch && !t.lapping() && loop_too_tight(m, t.origin, t.destination, p)) {
+      t.planned_lap = true;
+      state_.progress[i] -= 2.0 * kPi;
+    }
+    const bool lapping = t.lapping();
     const Vec2 pf = p + sigma * unit(state_.theta[i]);
     const double remaining = c.exit_total - state_.progress[i];
     Phase& ph = state_.phase[i];
@@ -341,7 +347,8 @@ void Simulation::audit_state() {
     const Corridor& c = m.corridor(t.origin, t.destination);
     // a vehicle leaving by a wrong branch is out of its corridor by definition
     state_.offroad[i] = depth;
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping());
+    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
+                                        t.planned_lap && t.missed_exits == 0);
     if (!state_.in_corridor[i]) {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
@@ -478,7 +485,8 @@ void Simulation::control(std::vector<Row>& rows) {
                    s_d_rate[i],
                    rho_sec[static_cast<size_t>(t.origin)],
                    state_.line_lifted[i] != 0,
-                   motion[i]};
+                   motion[i],
+                   t.planned_lap && t.missed_exits == 0};
     Decision d = decide(m, ego, {scratch_neighbors_, obstacles, bodies});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
     const double F_cap = (vp.v_max - state_.v[i]) / dt;

@@ -42,7 +42,10 @@ struct Trip {
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
   int missed_exits = 0;         // times it passed its exit on the ring and went round again (D39)
   int wrong_way_steps = 0;      // steps moving against the circulation on the ring
-  bool lapping() const { return missed_exits > 0; }  // going round again (D39)
+  // a next-branch OD whose loop is tighter than the vehicle can steer goes round
+  // once more by plan, as after a missed exit but not counted as one (D52)
+  bool planned_lap = false;
+  bool lapping() const { return missed_exits > 0 || planned_lap; }  // going round again (D39)
 };
 
 // Hot, contiguous per-vehicle state of the vehicles now on the network
