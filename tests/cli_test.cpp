@@ -258,6 +258,24 @@ TEST_F(Cli, VersionHelpAndUsage) {
   EXPECT_FALSE(fs::exists(dir_ / "runs"));
 }
 
+TEST_F(Cli, ParamsListsTheRegistry) {
+  Result r = run(dir_.path(), {"params"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "controller.circular.mu1")) << r.out;
+  EXPECT_TRUE(contains(r.out, "derived: speed.v_star / geometry.outer_radius")) << r.out;
+  r = run(dir_.path(), {"params", "--json"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j.size(), 90U);
+  EXPECT_EQ(j[0]["key"], "vehicle.length");
+  r = run(dir_.path(), {"params", "--markdown"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("| key | unit | range | default | meaning |", 0), 0U) << r.out;
+  r = run(dir_.path(), {"params", "--json", "--markdown"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+}
+
 TEST_F(Cli, CheckDescribesEtoile) {
   const Result r = run(dir_.path(), {"check", repo_path("scenarios/etoile.toml")});
   EXPECT_EQ(r.rc, 0) << r.err;

@@ -1,4 +1,4 @@
-// lanefree command-line interface: run, check, replay, generate.
+// lanefree command-line interface: run, check, replay, generate, params.
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 
 #include "lanefree/generator.hpp"
+#include "lanefree/param_registry.hpp"
 #include "lanefree/replay.hpp"
 #include "lanefree/run.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -221,6 +222,13 @@ int main(int argc, char** argv) {
       "--interval", replay_interval,
       "s between frames, a multiple of dt (default: the run's output.replay_interval)");
 
+  bool params_json = false;
+  bool params_markdown = false;
+  auto* params = app.add_subcommand(
+      "params", "list every parameter with its unit, range, default and meaning");
+  params->add_flag("--json", params_json, "as a JSON array of objects");
+  params->add_flag("--markdown", params_markdown, "as the table of docs/parameters.md");
+
   GenerateArgs gen;
   auto* generate = app.add_subcommand(
       "generate",
@@ -277,6 +285,19 @@ int main(int argc, char** argv) {
   }
 
   if (generate->parsed()) return run_generate(gen);
+
+  if (params->parsed()) {
+    if (params_json && params_markdown) {
+      std::cerr << "error: --json and --markdown: expected one of them, got both\n";
+      return kExitBadInput;
+    }
+    if (params_json) {
+      fmt::print("{}\n", lanefree::params_json().dump(2));
+    } else {
+      fmt::print("{}", params_markdown ? lanefree::params_markdown() : lanefree::params_text());
+    }
+    return 0;
+  }
 
   if (replay->parsed()) {
     const std::string out = replay_out.empty()

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "lanefree/math.hpp"
+#include "lanefree/param_registry.hpp"
 
 namespace lanefree {
 
@@ -36,19 +37,17 @@ double derived_exit_arc_radius(const GeometryDef& g) {
 void resolve_derived(ScenarioDef& sc, const std::function<bool(const std::string&)>& given) {
   Params& P = sc.params;
   const GeometryDef& g = sc.geometry;
-  auto derive = [&](const char* key, double& field, double value, const char* unit, const char* rule) {
+  // the unit and the rule as the parameter registry states them
+  auto derive = [&](const char* key, double& field, double value) {
     if (given(key)) return;
     field = value;
-    sc.derived.push_back({key, value, unit, rule});
+    const ParamInfo* info = find_param(key);
+    sc.derived.push_back({key, value, std::string(info->unit), std::string(info->derived_rule)});
   };
-  derive("speed.omega_star", P.speed.omega_star, derived_omega_star(g, P.speed), "rad/s",
-         "speed.v_star / geometry.outer_radius");
-  derive("corridor.phi_b_deg", P.corridor.phi_b_deg, derived_phi_b_deg(g), "deg",
-         "min(30, 0.8 acos(inner_radius / outer_radius))");
-  derive("corridor.exit_arc_width", P.corridor.exit_arc_width, derived_exit_arc_width(P.vehicle), "m",
-         "vehicle.length + vehicle.width");
-  derive("corridor.exit_arc_radius", P.corridor.exit_arc_radius, derived_exit_arc_radius(g), "m",
-         "min(8, outer_radius / 4, (outer_radius - inner_radius) / 2)");
+  derive("speed.omega_star", P.speed.omega_star, derived_omega_star(g, P.speed));
+  derive("corridor.phi_b_deg", P.corridor.phi_b_deg, derived_phi_b_deg(g));
+  derive("corridor.exit_arc_width", P.corridor.exit_arc_width, derived_exit_arc_width(P.vehicle));
+  derive("corridor.exit_arc_radius", P.corridor.exit_arc_radius, derived_exit_arc_radius(g));
 }
 
 }  // namespace lanefree

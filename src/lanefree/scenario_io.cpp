@@ -16,11 +16,13 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <limits>
 #include <map>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <sstream>
 #include <tuple>
 #include <utility>
@@ -35,6 +37,7 @@
 #include "lanefree/demand.hpp"
 #include "lanefree/generator.hpp"
 #include "lanefree/math.hpp"
+#include "lanefree/param_registry.hpp"
 #include "lanefree/replay.hpp"
 
 namespace lanefree {
@@ -710,156 +713,138 @@ void check_envelope(const Context& ctx, const Checker& c, const GeometryDef& g) 
   }
 }
 
-void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
+// The range each key has on its own, from the registry (param_registry.hpp),
+// walked through the same field lists as the decoder, in file order; after a
+// key's own range, the constraints that tie it to other keys (`cross`).
+class RangeWalker {
+ public:
+  using Cross = std::map<std::string, std::function<void()>>;
+  RangeWalker(const Checker& c, const Cross& cross, std::string path)
+      : c_(c), cross_(cross), path_(std::move(path)) {}
+  void operator()(std::string_view key, double v) const {
+    const std::string k = key_path(key);
+    const ParamInfo* info = find_param(k);
+    if (info == nullptr) throw std::logic_error("parameter registry: no entry for " + k);
+    switch (info->check) {
+      case RangeCheck::None: break;
+      case RangeCheck::Positive: c_.positive(k, v); break;
+      case RangeCheck::NonNegative: c_.non_negative(k, v); break;
+      case RangeCheck::Negative: c_.require(v < 0.0, k, v, "a number < 0"); break;
+      case RangeCheck::AtLeast: c_.at_least(k, v, info->lo); break;
+      case RangeCheck::Open: c_.open(k, v, info->lo, info->hi); break;
+      case RangeCheck::Closed: c_.closed(k, v, info->lo, info->hi); break;
+    }
+    if (const auto it = cross_.find(k); it != cross_.end()) it->second();
+  }
+  // integers and booleans: their type is their range
+  template <class T>
+  void operator()(std::string_view, const T&) const {}
+  template <class Fn>
+  void table(std::string_view key, Fn&& fn) const {
+    RangeWalker sub(c_, cross_, key_path(key));
+    std::forward<Fn>(fn)(sub);
+  }
+
+ private:
+  std::string key_path(std::string_view key) const {
+    return path_.empty() ? std::string(key) : fmt::format("{}.{}", path_, key);
+  }
+  const Checker& c_;
+  const Cross& cross_;
+  std::string path_;
+};
+
+// the constraints between keys, each run right after the range of the key it names
+RangeWalker::Cross cross_checks(const Checker& c, const Params& p, const GeometryDef& g) {
+  RangeWalker::Cross x;
   const auto& v = p.vehicle;
-  c.positive("vehicle.length", v.length);
-  c.positive("vehicle.width", v.width);
-  c.positive("vehicle.v_max", v.v_max);
-  c.require(v.F_min < 0.0, "vehicle.F_min", v.F_min, "a number < 0");
-  c.require(v.F_max > 0.0, "vehicle.F_max", v.F_max, "a number > 0");
-  c.open("vehicle.delta_max_deg", v.delta_max_deg, 0.0, 90.0);
-
   const auto& s = p.simulation;
-  c.positive("simulation.dt", s.dt);
-  c.positive("simulation.duration", s.duration);
-  c.non_negative("simulation.offroad_tolerance", s.offroad_tolerance);
-
   // the ring speed tracking works on (v - v*), so v* must be reachable
-  c.require(p.speed.v_star > 0.0 && p.speed.v_star < v.v_max, "speed.v_star", p.speed.v_star,
-            fmt::format("a number in (0, vehicle.v_max = {})", num(v.v_max)),
-            {"speed.v_star", "vehicle.v_max"});
-  c.positive("speed.omega_star", p.speed.omega_star);
-
-  const auto& st = p.straight;
-  const std::string sk = "controller.straight.";
-  c.positive(sk + "A", st.A);
-  c.positive(sk + "epsilon", st.epsilon);
-  c.at_least(sk + "p", st.p, 1.0);
-  c.non_negative(sk + "gamma1_0", st.gamma1_0);
-  c.non_negative(sk + "gamma1_v", st.gamma1_v);
-  c.positive(sk + "gamma2", st.gamma2);
-  for (const auto& [phase, gains] :
-       {std::pair{"entering", &st.entering}, std::pair{"exiting", &st.exiting}}) {
-    const std::string k = sk + phase + ".";
-    c.positive(k + "mu1", gains->mu1);
-    c.positive(k + "mu2", gains->mu2);
-    c.open(k + "Theta_deg", gains->Theta_deg, 0.0, 90.0);
-  }
-
-  const auto& ci = p.circular;
-  const std::string ck = "controller.circular.";
-  c.positive(ck + "A", ci.A);
-  const double b_min = 1.0 / (g.inner_radius * g.inner_radius);
-  c.require(ci.b > b_min, ck + "b", ci.b,
-            fmt::format("a number > 1/geometry.inner_radius^2 = {}", approx(b_min)),
-            {ck + "b", "geometry.inner_radius"});
-  c.positive(ck + "lambda", ci.lambda);
-  c.non_negative(ck + "q", ci.q);
-  c.positive(ck + "epsilon", ci.epsilon);
-  c.at_least(ck + "p", ci.p, 1.0);
-  c.non_negative(ck + "gamma1_0", ci.gamma1_0);
-  c.non_negative(ck + "gamma1_v", ci.gamma1_v);
-  c.positive(ck + "mu1", ci.mu1);
-  for (const auto& [phase, gains] :
-       {std::pair{"rotating", &ci.rotating}, std::pair{"entering", &ci.entering},
-        std::pair{"exiting", &ci.exiting}}) {
-    const std::string k = ck + phase + ".";
-    c.positive(k + "gamma2", gains->gamma2);
-    c.positive(k + "mu2", gains->mu2);
-    c.open(k + "Theta_deg", gains->Theta_deg, 0.0, 90.0);
-  }
-
-  const auto& bd = p.boundary;
-  c.positive("boundary.kappa", bd.kappa);
+  x["speed.v_star"] = [&c, &p, &v] {
+    c.require(p.speed.v_star > 0.0 && p.speed.v_star < v.v_max, "speed.v_star", p.speed.v_star,
+              fmt::format("a number in (0, vehicle.v_max = {})", num(v.v_max)),
+              {"speed.v_star", "vehicle.v_max"});
+  };
+  x["controller.circular.b"] = [&c, &p, &g] {
+    const std::string ck = "controller.circular.";
+    const double b_min = 1.0 / (g.inner_radius * g.inner_radius);
+    c.require(p.circular.b > b_min, ck + "b", p.circular.b,
+              fmt::format("a number > 1/geometry.inner_radius^2 = {}", approx(b_min)),
+              {ck + "b", "geometry.inner_radius"});
+  };
   // the body front leads the reference point by one length: sigma*kappa < 1
   // keeps it from overshooting the boundary it converges to
-  c.require(v.length * bd.kappa < 1.0, "boundary.kappa", bd.kappa,
-            fmt::format("a number < 1/vehicle.length = {} (so the front of the body cannot "
-                        "overshoot a boundary)",
-                        approx(1.0 / v.length)),
-            {"boundary.kappa", "vehicle.length"});
-  c.non_negative("boundary.margin", bd.margin);
-  c.non_negative("boundary.crossed_blend", bd.crossed_blend);
-
-  const auto& co = p.corridor;
+  x["boundary.kappa"] = [&c, &p, &v] {
+    c.require(v.length * p.boundary.kappa < 1.0, "boundary.kappa", p.boundary.kappa,
+              fmt::format("a number < 1/vehicle.length = {} (so the front of the body cannot "
+                          "overshoot a boundary)",
+                          approx(1.0 / v.length)),
+              {"boundary.kappa", "vehicle.length"});
+  };
   // the approach line at phi_b must leave the inner circle outward
-  const double phi_max = rad2deg(std::acos(g.inner_radius / g.outer_radius));
-  c.require(
-      co.phi_b_deg > 0.0 && co.phi_b_deg < phi_max, "corridor.phi_b_deg", co.phi_b_deg,
-      fmt::format("a number in (0, acos(inner_radius/outer_radius) = {} deg)", approx(phi_max)),
-      {"corridor.phi_b_deg", "geometry.inner_radius", "geometry.outer_radius"});
-  c.closed("corridor.alpha_min", co.alpha_min, 0.0, 1.0);
-  c.closed("corridor.alpha_max", co.alpha_max, 0.0, 1.0);
-  c.require(co.alpha_min <= co.alpha_max, "corridor.alpha_min", co.alpha_min,
-            fmt::format("a number <= corridor.alpha_max ({})", num(co.alpha_max)),
-            {"corridor.alpha_min", "corridor.alpha_max"});
-  c.open("corridor.next_arc_fraction", co.next_arc_fraction, 0.0, 1.0);
-
-  const auto& d = p.density;
-  c.positive("density.L", d.L);
-  c.positive("density.W", d.W);
-  c.closed("density.eta", d.eta, 0.0, 1.0);
-  c.positive("density.sigma_safety", d.sigma_safety);
-  c.positive("density.w_safety", d.w_safety);
-  c.positive("density.lambda_s", d.lambda_s);
-  c.positive("density.lambda_r", d.lambda_r);
-
-  const auto& sf = p.safety;
-  c.positive("safety.w_th", sf.w_th);
-  c.positive("safety.D_s", sf.D_s);
-  c.non_negative("safety.D_s_leader", sf.D_s_leader);
-  c.require(sf.D_s_leader > 0.0 || !sf.leader_from_rear_axle || sf.D_s > p.vehicle.length,
-            "safety.D_s", sf.D_s,
-            fmt::format("a number > vehicle.length ({}): with safety.leader_from_rear_axle a "
-                        "leader's gap is D_s - length (or set safety.D_s_leader)",
-                        num(p.vehicle.length)),
-            {"safety.D_s", "vehicle.length"});
-  c.positive("safety.K1", sf.K1);
-  c.positive("safety.K2", sf.K2);
-  c.positive("safety.D0_circular", sf.D0_circular);
-  c.positive("safety.D1_circular", sf.D1_circular);
-  c.positive("safety.D0_straight", sf.D0_straight);
-  c.positive("safety.D1_straight", sf.D1_straight);
-  c.open("safety.circular_threshold_deg", sf.circular_threshold_deg, 0.0, 90.0);
-  c.non_negative("safety.guard_horizon", sf.guard_horizon);
-  c.non_negative("safety.guard_road_slack", sf.guard_road_slack);
-  c.non_negative("safety.guard_lateral_accel", sf.guard_lateral_accel);
-
-  c.closed("density.sector_upstream_deg", d.sector_upstream_deg, 0.0, 180.0);
-  c.closed("density.sector_downstream_deg", d.sector_downstream_deg, 0.0, 180.0);
-  c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star,
-            "density.min_desired_speed", d.min_desired_speed,
-            fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
-  c.closed("density.sector_jam_density", d.sector_jam_density, 0.0, 1.0);
-  c.non_negative("density.stop_line_margin", d.stop_line_margin);
-  c.non_negative("corridor.mouth_clearance", p.corridor.mouth_clearance);
-  c.non_negative("corridor.exit_arc_width", p.corridor.exit_arc_width);
-  c.positive("corridor.exit_arc_accel", p.corridor.exit_arc_accel);
+  x["corridor.phi_b_deg"] = [&c, &p, &g] {
+    const double phi_max = rad2deg(std::acos(g.inner_radius / g.outer_radius));
+    c.require(
+        p.corridor.phi_b_deg > 0.0 && p.corridor.phi_b_deg < phi_max, "corridor.phi_b_deg",
+        p.corridor.phi_b_deg,
+        fmt::format("a number in (0, acos(inner_radius/outer_radius) = {} deg)", approx(phi_max)),
+        {"corridor.phi_b_deg", "geometry.inner_radius", "geometry.outer_radius"});
+  };
+  x["corridor.alpha_max"] = [&c, &p] {
+    c.require(p.corridor.alpha_min <= p.corridor.alpha_max, "corridor.alpha_min",
+              p.corridor.alpha_min,
+              fmt::format("a number <= corridor.alpha_max ({})", num(p.corridor.alpha_max)),
+              {"corridor.alpha_min", "corridor.alpha_max"});
+  };
   // only a roundabout with a narrow exit uses the exit arc (D33)
-  bool narrow_exit = false;
-  for (const BranchDef& b : g.branches) narrow_exit |= b.exit_width < p.corridor.exit_arc_width;
-  c.require(!narrow_exit || (p.corridor.exit_arc_radius >= p.vehicle.length &&
-                             p.corridor.exit_arc_radius <= 0.25 * g.outer_radius),
-            "corridor.exit_arc_radius", p.corridor.exit_arc_radius,
-            fmt::format("a radius in [vehicle.length = {}, geometry.outer_radius / 4 = {}] m",
-                        num(p.vehicle.length), num(0.25 * g.outer_radius)),
-            {"corridor.exit_arc_radius", "vehicle.length", "geometry.outer_radius"});
-  c.positive("simulation.interaction_tolerance", p.simulation.interaction_tolerance);
-  c.at_least("policy.entering_factor", p.policy.entering_factor, 1.0);
-  c.non_negative("release.clear_distance", p.release.clear_distance);
+  x["corridor.exit_arc_radius"] = [&c, &p, &g] {
+    bool narrow_exit = false;
+    for (const BranchDef& b : g.branches) narrow_exit |= b.exit_width < p.corridor.exit_arc_width;
+    c.require(!narrow_exit || (p.corridor.exit_arc_radius >= p.vehicle.length &&
+                               p.corridor.exit_arc_radius <= 0.25 * g.outer_radius),
+              "corridor.exit_arc_radius", p.corridor.exit_arc_radius,
+              fmt::format("a radius in [vehicle.length = {}, geometry.outer_radius / 4 = {}] m",
+                          num(p.vehicle.length), num(0.25 * g.outer_radius)),
+              {"corridor.exit_arc_radius", "vehicle.length", "geometry.outer_radius"});
+  };
+  x["density.min_desired_speed"] = [&c, &p] {
+    const auto& d = p.density;
+    c.require(d.min_desired_speed > 0.0 && d.min_desired_speed <= p.speed.v_star,
+              "density.min_desired_speed", d.min_desired_speed,
+              fmt::format("a number in (0, speed.v_star = {}]", num(p.speed.v_star)));
+  };
+  x["safety.D_s"] = [&c, &p] {
+    const auto& sf = p.safety;
+    c.require(sf.D_s_leader > 0.0 || !sf.leader_from_rear_axle || sf.D_s > p.vehicle.length,
+              "safety.D_s", sf.D_s,
+              fmt::format("a number > vehicle.length ({}): with safety.leader_from_rear_axle a "
+                          "leader's gap is D_s - length (or set safety.D_s_leader)",
+                          num(p.vehicle.length)),
+              {"safety.D_s", "vehicle.length"});
+  };
   // macro.csv samples are whole numbers of steps
-  const double steps = p.output.macro_interval / s.dt;
-  c.require(p.output.macro_interval > 0.0 && std::round(steps) >= 1.0 &&
-                std::abs(steps - std::round(steps)) <= 1e-9 * std::max(1.0, steps),
-            "output.macro_interval", p.output.macro_interval,
-            fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
-            {"output.macro_interval", "simulation.dt"});
-
+  x["output.macro_interval"] = [&c, &p, &s] {
+    const double steps = p.output.macro_interval / s.dt;
+    c.require(p.output.macro_interval > 0.0 && std::round(steps) >= 1.0 &&
+                  std::abs(steps - std::round(steps)) <= 1e-9 * std::max(1.0, steps),
+              "output.macro_interval", p.output.macro_interval,
+              fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
+              {"output.macro_interval", "simulation.dt"});
+  };
   // replay frames are taken every k-th step
-  c.require(replay_interval_steps(s.dt, p.output.replay_interval).has_value(),
-            "output.replay_interval", p.output.replay_interval,
-            fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
-            {"output.replay_interval", "simulation.dt"});
+  x["output.replay_interval"] = [&c, &p, &s] {
+    c.require(replay_interval_steps(s.dt, p.output.replay_interval).has_value(),
+              "output.replay_interval", p.output.replay_interval,
+              fmt::format("a positive multiple of simulation.dt = {}", num(s.dt)),
+              {"output.replay_interval", "simulation.dt"});
+  };
+  return x;
+}
+
+void check_params(const Checker& c, const Params& p, const GeometryDef& g) {
+  const RangeWalker::Cross cross = cross_checks(c, p, g);
+  const RangeWalker walker(c, cross, "");
+  param_sections(p, walker);
 }
 
 double wrap_deg(double a) {
@@ -1200,6 +1185,12 @@ ScenarioDef load_scenario(const std::string& path, const std::vector<std::string
   text << in.rdbuf();
   if (in.bad()) throw ScenarioError(fmt::format("{}: cannot read scenario file", path));
   return parse_scenario(text.str(), path, overrides);
+}
+
+nlohmann::json params_to_json(const Params& params) {
+  JsonWriter w;
+  param_sections(params, w);
+  return std::move(w.json());
 }
 
 nlohmann::json scenario_to_json(const ScenarioDef& scenario) {

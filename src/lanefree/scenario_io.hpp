@@ -24,6 +24,9 @@ ScenarioDef load_scenario(const std::string& path, const std::vector<std::string
 ScenarioDef parse_scenario(std::string_view toml_text, const std::string& source_name,
                            const std::vector<std::string>& overrides = {});
 
+// the parameter sections of a Params in the TOML layout (nested objects)
+nlohmann::json params_to_json(const Params& params);
+
 // fully resolved parameters in the TOML layout, geometry, and the demand size
 nlohmann::json scenario_to_json(const ScenarioDef& scenario);
 

@@ -1,0 +1,246 @@
+#include "lanefree/param_registry.hpp"
+
+#include <algorithm>
+#include <array>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "lanefree/params.hpp"
+#include "lanefree/scenario_io.hpp"
+
+namespace lanefree {
+namespace {
+
+using R = RangeCheck;
+
+// clang-format off
+constexpr std::array kRegistry = {
+  // [vehicle]
+  ParamInfo{"vehicle.length", "m", R::Positive, 0, 0, "", "body length sigma, also the wheelbase of the model", ""},
+  ParamInfo{"vehicle.width", "m", R::Positive, 0, 0, "", "body width w", ""},
+  ParamInfo{"vehicle.v_max", "m/s", R::Positive, 0, 0, "", "speed limit", ""},
+  ParamInfo{"vehicle.F_min", "m/s^2", R::Negative, 0, 0, "", "strongest braking", ""},
+  ParamInfo{"vehicle.F_max", "m/s^2", R::Positive, 0, 0, "", "strongest acceleration", ""},
+  ParamInfo{"vehicle.delta_max_deg", "deg", R::Open, 0, 90, "", "steering limit", ""},
+  // [simulation]
+  ParamInfo{"simulation.dt", "s", R::Positive, 0, 0, "", "sampling period T of (8)", ""},
+  ParamInfo{"simulation.duration", "s", R::Positive, 0, 0, "", "hard stop of the run (with [demand.generate]: at most last release + drain_limit)", ""},
+  ParamInfo{"simulation.seed", "", R::None, 0, 0, "", "random generator seed (alpha draws, release positions, generated demand)", ""},
+  ParamInfo{"simulation.stop_on_collision", "", R::None, 0, 0, "", "end the run at the first collision", ""},
+  ParamInfo{"simulation.offroad_tolerance", "m", R::NonNegative, 0, 0, "", "body-off-road audit tolerance", ""},
+  ParamInfo{"simulation.interaction_tolerance", "m/s^2", R::Positive, 0, 0, "", "neighbours whose potential (11) could change an acceleration by less are skipped (D18)", ""},
+  // [speed]
+  ParamInfo{"speed.v_star", "m/s", R::None, 0, 0, "(0, vehicle.v_max)", "desired speed v*", ""},
+  ParamInfo{"speed.omega_star", "rad/s", R::Positive, 0, 0, "", "desired angular speed w*, scales Phi and G of (14)", "speed.v_star / geometry.outer_radius"},
+  // [controller.straight]
+  ParamInfo{"controller.straight.A", "", R::Positive, 0, 0, "", "straight NLFC (9): barrier gain of the orientation constraint", ""},
+  ParamInfo{"controller.straight.epsilon", "", R::Positive, 0, 0, "", "epsilon of f (12)", ""},
+  ParamInfo{"controller.straight.p", "", R::AtLeast, 1, 0, "", "ellipse shape of (10)", ""},
+  ParamInfo{"controller.straight.gamma1_0", "", R::NonNegative, 0, 0, "", "gamma1 = gamma1_0 + gamma1_v v of (11)", ""},
+  ParamInfo{"controller.straight.gamma1_v", "s/m", R::NonNegative, 0, 0, "", "speed slope of gamma1 (11)", ""},
+  ParamInfo{"controller.straight.gamma2", "m", R::Positive, 0, 0, "", "gamma2 of (11)", ""},
+  ParamInfo{"controller.straight.gamma3", "", R::None, 0, 0, "", "gamma3 of (11)", ""},
+  ParamInfo{"controller.straight.entering.mu1", "1/s", R::Positive, 0, 0, "", "entry branch: orientation gain", ""},
+  ParamInfo{"controller.straight.entering.mu2", "1/s", R::Positive, 0, 0, "", "entry branch: speed gain", ""},
+  ParamInfo{"controller.straight.entering.Theta_deg", "deg", R::Open, 0, 90, "", "entry branch: largest orientation deviation", ""},
+  ParamInfo{"controller.straight.exiting.mu1", "1/s", R::Positive, 0, 0, "", "exit branch: orientation gain", ""},
+  ParamInfo{"controller.straight.exiting.mu2", "1/s", R::Positive, 0, 0, "", "exit branch: speed gain", ""},
+  ParamInfo{"controller.straight.exiting.Theta_deg", "deg", R::Open, 0, 90, "", "exit branch: largest orientation deviation", ""},
+  // [controller.circular]
+  ParamInfo{"controller.circular.A", "", R::Positive, 0, 0, "", "circular NLFC (13): barrier gain", ""},
+  ParamInfo{"controller.circular.b", "1/m^2", R::None, 0, 0, "> 1/geometry.inner_radius^2", "b of (15)", ""},
+  ParamInfo{"controller.circular.lambda", "m", R::Positive, 0, 0, "", "range of the viscous term kappa (16)", ""},
+  ParamInfo{"controller.circular.q", "", R::NonNegative, 0, 0, "", "gain of the viscous term kappa (16)", ""},
+  ParamInfo{"controller.circular.epsilon", "", R::Positive, 0, 0, "", "epsilon of f (12) on the ring", ""},
+  ParamInfo{"controller.circular.p", "", R::AtLeast, 1, 0, "", "ellipse shape of (15)", ""},
+  ParamInfo{"controller.circular.gamma1_0", "", R::NonNegative, 0, 0, "", "gamma1 = gamma1_0 + gamma1_v v on the ring", ""},
+  ParamInfo{"controller.circular.gamma1_v", "s/m", R::NonNegative, 0, 0, "", "speed slope of gamma1 on the ring", ""},
+  ParamInfo{"controller.circular.gamma3", "", R::None, 0, 0, "", "gamma3 on the ring (not printed in the paper, D11)", ""},
+  ParamInfo{"controller.circular.mu1", "1/s", R::Positive, 0, 0, "", "speed gain (D3)", ""},
+  ParamInfo{"controller.circular.desired_rate_feedforward", "", R::None, 0, 0, "", "add ds_d/dt to the yaw rate (false: the paper's law, D8)", ""},
+  ParamInfo{"controller.circular.rotating.gamma2", "m", R::Positive, 0, 0, "", "rotating: gamma2", ""},
+  ParamInfo{"controller.circular.rotating.mu2", "", R::Positive, 0, 0, "", "rotating: orientation gain (D3)", ""},
+  ParamInfo{"controller.circular.rotating.Theta_deg", "deg", R::Open, 0, 90, "", "rotating: largest orientation deviation", ""},
+  ParamInfo{"controller.circular.entering.gamma2", "m", R::Positive, 0, 0, "", "entering the ring: gamma2", ""},
+  ParamInfo{"controller.circular.entering.mu2", "", R::Positive, 0, 0, "", "entering the ring: orientation gain", ""},
+  ParamInfo{"controller.circular.entering.Theta_deg", "deg", R::Open, 0, 90, "", "entering the ring: largest orientation deviation", ""},
+  ParamInfo{"controller.circular.exiting.gamma2", "m", R::Positive, 0, 0, "", "leaving the ring: gamma2", ""},
+  ParamInfo{"controller.circular.exiting.mu2", "", R::Positive, 0, 0, "", "leaving the ring: orientation gain", ""},
+  ParamInfo{"controller.circular.exiting.Theta_deg", "deg", R::Open, 0, 90, "", "leaving the ring: largest orientation deviation", ""},
+  // [boundary]
+  ParamInfo{"boundary.kappa", "1/m", R::Positive, 0, 0, "< 1/vehicle.length", "approach rate of the body front to a boundary per metre driven (D6)", ""},
+  ParamInfo{"boundary.margin", "m", R::NonNegative, 0, 0, "", "extra clearance between body and boundary", ""},
+  ParamInfo{"boundary.crossed_blend", "m", R::NonNegative, 0, 0, "", "two crossed corridor bounds blend by exp(-clearance / this); 0: the nearer wins (D46)", ""},
+  // [corridor]
+  ParamInfo{"corridor.phi_b_deg", "deg", R::None, 0, 0, "(0, acos(inner_radius/outer_radius))", "approach line of invisible ODs (Fig. 5b)", "min(30, 0.8 acos(inner_radius / outer_radius))"},
+  ParamInfo{"corridor.alpha_min", "", R::Closed, 0, 1, "<= corridor.alpha_max", "lower end of the per-vehicle weight alpha of (27)", ""},
+  ParamInfo{"corridor.alpha_max", "", R::Closed, 0, 1, "", "upper end of the per-vehicle weight alpha of (27)", ""},
+  ParamInfo{"corridor.next_arc_fraction", "", R::Open, 0, 1, "", "next-branch OD: inner arc at R_out - f (R_out - R_in)", ""},
+  ParamInfo{"corridor.mouth_clearance", "m", R::NonNegative, 0, 0, "", "visible ODs: room the chord leaves at the mouth for the entering vehicle (D12)", ""},
+  ParamInfo{"corridor.exit_arc_width", "m", R::NonNegative, 0, 0, "", "exits narrower than this are reached on an exit arc; 0: off (D33)", "vehicle.length + vehicle.width"},
+  ParamInfo{"corridor.exit_arc_radius", "m", R::None, 0, 0, "[vehicle.length, geometry.outer_radius / 4] where an exit is narrower than exit_arc_width", "radius of the quarter circle that ends on the exit centre line at the mouth (D33)", "min(8, outer_radius / 4, (outer_radius - inner_radius) / 2)"},
+  ParamInfo{"corridor.exit_arc_accel", "m/s^2", R::Positive, 0, 0, "", "desired speed on the exit arc at most sqrt(a rho), rising by 2 a per metre from the mouth", ""},
+  ParamInfo{"corridor.next_branch_loop", "", R::None, 0, 0, "", "next-branch ODs to an exit arc loop in to reach it along its axis (D37)", ""},
+  // [density]
+  ParamInfo{"density.L", "m", R::Positive, 0, 0, "", "length of the Appendix C density rectangle", ""},
+  ParamInfo{"density.W", "m", R::Positive, 0, 0, "", "width of the Appendix C density rectangle", ""},
+  ParamInfo{"density.eta", "", R::Closed, 0, 1, "", "eta of Appendix C", ""},
+  ParamInfo{"density.sigma_safety", "m", R::Positive, 0, 0, "", "safety length of (18)", ""},
+  ParamInfo{"density.w_safety", "m", R::Positive, 0, 0, "", "safety width of (18)", ""},
+  ParamInfo{"density.lambda_s", "m/s", R::Positive, 0, 0, "", "slope of (17)", ""},
+  ParamInfo{"density.lambda_r", "rad/s", R::Positive, 0, 0, "", "slope of (19)", ""},
+  ParamInfo{"density.sector_upstream_deg", "deg", R::Closed, 0, 180, "", "ring sector of (20): from this far clockwise of the entry axis (D11)", ""},
+  ParamInfo{"density.sector_downstream_deg", "deg", R::Closed, 0, 180, "", "ring sector of (20): to this far beyond the entry mouth", ""},
+  ParamInfo{"density.min_desired_speed", "m/s", R::None, 0, 0, "(0, speed.v_star]", "floor of the adaptive desired speed", ""},
+  ParamInfo{"density.sector_jam_density", "", R::Closed, 0, 1, "", "jam density of (20); 0: rho_max of (18) (D19)", ""},
+  ParamInfo{"density.entry_stop_line", "", R::None, 0, 0, "", "(20) at its floor: entering vehicles wait before the outer circle (D19)", ""},
+  ParamInfo{"density.stop_line_margin", "m", R::NonNegative, 0, 0, "", "body front to the outer circle at that stop line", ""},
+  // [safety]
+  ParamInfo{"safety.w_th", "m", R::Positive, 0, 0, "", "half width of the safety controller's path band (35)-(38)", ""},
+  ParamInfo{"safety.D_s", "m", R::Positive, 0, 0, "> vehicle.length with leader_from_rear_axle and D_s_leader 0", "safety distance to a cross-point and to an oncoming body", ""},
+  ParamInfo{"safety.D_s_leader", "m", R::NonNegative, 0, 0, "", "safety distance kept to a leader, from the front; 0: as leader_from_rear_axle says (D35)", ""},
+  ParamInfo{"safety.leader_from_rear_axle", "", R::None, 0, 0, "", "with D_s_leader 0: a leader's D_o from the rear axle, as (38) prints it (D42)", ""},
+  ParamInfo{"safety.K1", "1/s^2", R::Positive, 0, 0, "", "gain K1 of (36)", ""},
+  ParamInfo{"safety.K2", "1/s", R::Positive, 0, 0, "", "gain K2 of (36)", ""},
+  ParamInfo{"safety.D0_circular", "m", R::Positive, 0, 0, "", "ring: D_th(v) = D0 + D1 v", ""},
+  ParamInfo{"safety.D1_circular", "s", R::Positive, 0, 0, "", "ring: slope D1 of D_th", ""},
+  ParamInfo{"safety.D0_straight", "m", R::Positive, 0, 0, "", "branches: D_th(v) = D0 + D1 v", ""},
+  ParamInfo{"safety.D1_straight", "s", R::Positive, 0, 0, "", "branches: slope D1 of D_th", ""},
+  ParamInfo{"safety.circular_threshold_deg", "deg", R::Open, 0, 90, "", "below this, motion is classed as circular", ""},
+  ParamInfo{"safety.guard_horizon", "s", R::NonNegative, 0, 0, "", "contact guard: predicted contact within this brakes at F_min; 0: off (D21)", ""},
+  ParamInfo{"safety.braking_guard", "", R::None, 0, 0, "", "the braking-path guard instead of the contact guard (D36)", ""},
+  ParamInfo{"safety.guard_road_slack", "m", R::NonNegative, 0, 0, "", "how far off the road a clear braking path may go (D36)", ""},
+  ParamInfo{"safety.leaver_axis_band", "", R::None, 0, 0, "", "a leaver looks for oncoming bodies along its exit axis (D40)", ""},
+  ParamInfo{"safety.guard_lateral_accel", "m/s^2", R::NonNegative, 0, 0, "", "the guard's swerve turns at most at this lateral acceleration; 0: full lock (D43)", ""},
+  // [policy]
+  ParamInfo{"policy.entering_priority", "", R::None, 0, 0, "", "false: rotating vehicles first, with (20); true: entering vehicles first", ""},
+  ParamInfo{"policy.entering_factor", "", R::AtLeast, 1, 0, "", "entering priority: potential of entering vehicles as seen by rotating ones", ""},
+  // [release]
+  ParamInfo{"release.random_lateral", "", R::None, 0, 0, "", "lateral release position drawn across the entry half (false: its centre)", ""},
+  ParamInfo{"release.clear_distance", "m", R::NonNegative, 0, 0, "", "free road needed ahead of a released body, else it waits in a FIFO queue", ""},
+  // [output]
+  ParamInfo{"output.macro_interval", "s", R::None, 0, 0, "a positive multiple of simulation.dt", "sample length of macro.csv", ""},
+  ParamInfo{"output.replay_interval", "s", R::None, 0, 0, "a positive multiple of simulation.dt", "time between two frames of replay.html", ""},
+};
+// clang-format on
+
+// "a.b" -> value, for every leaf of the loader's JSON of a Params
+void flatten(const nlohmann::json& j, const std::string& prefix, std::vector<std::pair<std::string, nlohmann::json>>& out) {
+  for (const auto& [k, v] : j.items()) {
+    const std::string key = prefix.empty() ? k : prefix + "." + k;
+    if (v.is_object()) {
+      flatten(v, key, out);
+    } else {
+      out.emplace_back(key, v);
+    }
+  }
+}
+
+std::string num(double v) { return fmt::format("{}", v); }
+
+}  // namespace
+
+std::span<const ParamInfo> param_registry() { return kRegistry; }
+
+const ParamInfo* find_param(std::string_view key) {
+  const auto it = std::find_if(kRegistry.begin(), kRegistry.end(),
+                               [&](const ParamInfo& p) { return p.key == key; });
+  return it == kRegistry.end() ? nullptr : &*it;
+}
+
+std::string param_range_text(const ParamInfo& p) {
+  std::string r;
+  switch (p.check) {
+    case R::None: break;
+    case R::Positive: r = "> 0"; break;
+    case R::NonNegative: r = ">= 0"; break;
+    case R::Negative: r = "< 0"; break;
+    case R::AtLeast: r = ">= " + num(p.lo); break;
+    case R::Open: r = fmt::format("({}, {})", num(p.lo), num(p.hi)); break;
+    case R::Closed: r = fmt::format("[{}, {}]", num(p.lo), num(p.hi)); break;
+  }
+  if (!p.range_note.empty()) r += (r.empty() ? "" : "; ") + std::string(p.range_note);
+  return r;
+}
+
+std::vector<ParamRow> param_rows() {
+  std::vector<std::pair<std::string, nlohmann::json>> leaves;
+  flatten(params_to_json(Params{}), "", leaves);
+  // a field of params.hpp without an entry, or an entry without a field, is a
+  // programming error (tested)
+  if (leaves.size() != kRegistry.size())
+    throw std::logic_error("parameter registry: entries and fields of params.hpp differ");
+  std::vector<ParamRow> rows;
+  for (const ParamInfo& p : kRegistry) {
+    const auto leaf = std::find_if(leaves.begin(), leaves.end(),
+                                   [&](const auto& l) { return l.first == p.key; });
+    if (leaf == leaves.end())
+      throw std::logic_error("parameter registry: no field for " + std::string(p.key));
+    const nlohmann::json& value = leaf->second;
+    ParamRow row;
+    row.key = std::string(p.key);
+    row.type = value.is_boolean() ? "boolean"
+               : value.is_number_integer() || value.is_number_unsigned() ? "integer"
+                                                                          : "number";
+    row.unit = std::string(p.unit);
+    row.range = param_range_text(p);
+    row.meaning = std::string(p.meaning);
+    row.derived = !p.derived_rule.empty();
+    if (row.derived) {
+      row.default_value = "derived: " + std::string(p.derived_rule);
+    } else if (value.is_boolean()) {
+      row.default_value = value.get<bool>() ? "true" : "false";
+    } else if (value.is_number_float()) {
+      row.default_value = num(value.get<double>());
+    } else {
+      row.default_value = value.dump();
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+std::string params_text() {
+  const std::vector<ParamRow> rows = param_rows();
+  std::size_t w = 0;
+  for (const ParamRow& r : rows) w = std::max(w, r.key.size());
+  std::string out;
+  for (const ParamRow& r : rows) {
+    out += fmt::format("{:<{}}  {}", r.key, w, r.default_value);
+    if (!r.unit.empty()) out += " " + r.unit;
+    if (!r.range.empty()) out += fmt::format("  range {}", r.range);
+    out += fmt::format("\n{:<{}}  {}\n", "", w, r.meaning);
+  }
+  return out;
+}
+
+nlohmann::json params_json() {
+  nlohmann::json out = nlohmann::json::array();
+  for (const ParamRow& r : param_rows()) {
+    out.push_back({{"key", r.key},
+                   {"type", r.type},
+                   {"unit", r.unit},
+                   {"range", r.range},
+                   {"default", r.default_value},
+                   {"derived", r.derived},
+                   {"meaning", r.meaning}});
+  }
+  return out;
+}
+
+std::string params_markdown() {
+  std::string out = "| key | unit | range | default | meaning |\n|---|---|---|---|---|\n";
+  // a | inside a cell would end it
+  auto cell = [](const std::string& s) {
+    std::string c;
+    for (char ch : s) c += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    return c;
+  };
+  for (const ParamRow& r : param_rows())
+    out += fmt::format("| `{}` | {} | {} | {} | {} |\n", r.key, cell(r.unit), cell(r.range),
+                       cell(r.default_value), cell(r.meaning));
+  return out;
+}
+
+}  // namespace lanefree
