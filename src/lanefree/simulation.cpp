@@ -4,6 +4,7 @@
 #include <cassert>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 #include "lanefree/collision.hpp"
 #include "lanefree/orientation.hpp"
@@ -119,8 +120,32 @@ void Simulation::step(std::vector<Row>& rows) {
   update_phases();
   audit_state();
   control(rows);
+  if (!outside_.empty()) apply_outside_commands(rows);
   integrate();
   remove_finished();
+}
+
+void Simulation::set_command(int id, double F, double delta) {
+  if (!std::isfinite(F) || !std::isfinite(delta))
+    throw std::invalid_argument("set_command: F and delta must be finite numbers");
+  outside_[id] = {F, delta};
+}
+
+void Simulation::apply_outside_commands(std::vector<Row>& rows) {
+  const VehicleParams& vp = model_->params().vehicle;
+  const double dt = model_->params().simulation.dt;
+  const double delta_max = deg2rad(vp.delta_max_deg);
+  // rows[i] is vehicle i of the state (control() writes them in that order)
+  for (size_t i = 0; i < state_.size(); ++i) {
+    const auto it = outside_.find(trips_[static_cast<size_t>(state_.trip[i])].id);
+    if (it == outside_.end()) continue;
+    const Control c = it->second;
+    const double F = std::min(std::clamp(c.F, vp.F_min, vp.F_max), (vp.v_max - state_.v[i]) / dt);
+    const double delta = std::clamp(c.delta, -delta_max, delta_max);
+    state_.F[i] = rows[i].F = F;
+    state_.delta[i] = rows[i].delta = delta;
+  }
+  outside_.clear();
 }
 
 void Simulation::add_vehicle(int ti) {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <deque>
 #include <limits>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -20,6 +21,7 @@
 #include "lanefree/params.hpp"
 #include "lanefree/safety.hpp"
 #include "lanefree/spatial_grid.hpp"
+#include "lanefree/vehicle_model.hpp"
 
 namespace lanefree {
 
@@ -187,6 +189,14 @@ class Simulation {
   // close the books: count unfinished trips
   void finalize();
 
+  // Outside control: the command (F, delta) of vehicle `id` for the next step
+  // only, replacing what the controllers decide for it (applied after the whole
+  // control stage, before integration; F and delta clipped to the vehicle's
+  // limits and F capped so that v stays <= v_max, as the controllers' own). The
+  // audit judges the vehicle as any other. A vehicle not on the network at the
+  // next step is ignored; a second call for the same id replaces the first.
+  void set_command(int id, double F, double delta);
+
  private:
   // the step's stages
   void release();
@@ -208,6 +218,8 @@ class Simulation {
   void lift_stop_lines();
   void integrate();
   void remove_finished();
+  // the commands of set_command, consumed by the step (rows: that step's rows)
+  void apply_outside_commands(std::vector<Row>& rows);
 
   void add_vehicle(int trip_index);
   void remove_vehicle(size_t i);
@@ -225,6 +237,7 @@ class Simulation {
   bool stopped_ = false;
   std::vector<NeighborObs> scratch_neighbors_;
   std::vector<int> index_of_;  // vehicle id -> index in state_ (-1: not on the network), per step
+  std::map<int, Control> outside_;  // set_command: vehicle id -> command for the next step
 
   // tests put a vehicle where the controllers would not take it (D39's missed exit)
   friend class SimulationProbe;
