@@ -9,6 +9,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(LANEFREE_WERROR "Treat warnings as errors" OFF)
 option(LANEFREE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LANEFREE_BENCH "Build the benchmarks" ON)
+# the Python module (build/python/lanefree, docs/python.md); not under the sanitizers,
+# whose runtime would have to be preloaded into the interpreter
+option(LANEFREE_PYTHON "Build the Python module" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(LANEFREE_WERROR)
@@ -32,6 +35,10 @@ configure_file(src/lanefree/version.hpp.in ${CMAKE_BINARY_DIR}/generated/lanefre
 
 file(GLOB LANEFREE_SOURCES CONFIGURE_DEPENDS src/lanefree/*.cpp)
 add_library(lanefree_core STATIC ${LANEFREE_SOURCES})
+# linked into the Python module as well; no semantic interposition keeps the
+# library's own calls inlinable as in a non-PIC build
+set_target_properties(lanefree_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(lanefree_core PRIVATE -fno-semantic-interposition)
 
 # replay.html's template, compiled into the library (lanefree::replay_template())
 set(LANEFREE_REPLAY_TEMPLATE ${CMAKE_SOURCE_DIR}/src/lanefree/replay_template.html)
@@ -65,6 +72,31 @@ if(LANEFREE_NODE AND NOT LANEFREE_SANITIZE)
   add_test(NAME BrowserReplay COMMAND ${LANEFREE_NODE} --test ${CMAKE_SOURCE_DIR}/tests/browser/replay.test.mjs)
   set_tests_properties(BrowserReplay PROPERTIES LABELS browser TIMEOUT 180
     ENVIRONMENT "LANEFREE_BIN=$<TARGET_FILE:lanefree>;LANEFREE_TEST_OUT=${CMAKE_BINARY_DIR}/test-output/browser")
+endif()
+
+# the Python package: the extension _lanefree and the pure-Python files of python/lanefree,
+# together in build/python/lanefree (PYTHONPATH=build/python /usr/bin/python3 -c 'import lanefree')
+if(LANEFREE_PYTHON AND NOT LANEFREE_SANITIZE)
+  # Debian's interpreter, whose python3-* packages the module and the sweeps use
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  set(LANEFREE_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/lanefree)
+  pybind11_add_module(lanefree_python MODULE python/module.cpp)
+  set_target_properties(lanefree_python PROPERTIES OUTPUT_NAME _lanefree
+                        LIBRARY_OUTPUT_DIRECTORY ${LANEFREE_PYTHON_DIR})
+  target_link_libraries(lanefree_python PRIVATE lanefree_core)
+  file(GLOB LANEFREE_PY_FILES CONFIGURE_DEPENDS python/lanefree/*.py)
+  set(LANEFREE_PY_COPIES)
+  foreach(f ${LANEFREE_PY_FILES})
+    get_filename_component(n ${f} NAME)
+    add_custom_command(OUTPUT ${LANEFREE_PYTHON_DIR}/${n}
+                       COMMAND ${CMAKE_COMMAND} -E copy ${f} ${LANEFREE_PYTHON_DIR}/${n} DEPENDS ${f})
+    list(APPEND LANEFREE_PY_COPIES ${LANEFREE_PYTHON_DIR}/${n})
+  endforeach()
+  add_custom_target(lanefree_python_files ALL DEPENDS ${LANEFREE_PY_COPIES})
 endif()
 
 if(LANEFREE_BENCH)

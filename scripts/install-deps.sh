@@ -23,6 +23,11 @@ PACKAGES="
   zlib1g-dev
   python3-numpy
   python3-matplotlib
+  python3-dev
+  pybind11-dev
+  python3-pandas
+  python3-dask
+  python3-distributed
   chromium
   fonts-dejavu-core
 "
