@@ -5,7 +5,8 @@
 #   make build       Release build in build/ (warnings are errors)
 #   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
 #   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
-#                    then the Python figure tests and the browser test of replay.html
+#                    then the Python tests (figure scripts; the lanefree module and sweeps,
+#                    on build/python) and the browser test of replay.html
 #   make run         simulate $(SCENARIO) (default: the rush hour, scenarios/etoile-rush.toml)
 #                    into $(OUT), draw its macroscopic figures, print the headline numbers
 #                      make run SCENARIO=scenarios/foo.toml [OUT=runs/foo] [FIGURES=micro|macro|both]
@@ -23,6 +24,11 @@
 #   make verify-lone every OD of 30 generated roundabouts, a lone vehicle at a time from three
 #                    lateral positions, held to the whole bar (LANEFREE_FULL_BAR=1; make test
 #                    runs the same trips as a ratchet on the counts measured on 2026-12-17)
+#   make study       the demand study (sweeps/etoile-study.toml, not part of `make test`): the
+#                    Etoile rush hour at 0.25x-1.5x demand, both policies, 5 seeds, on a local
+#                    Dask cluster of $(STUDY_WORKERS) workers (default one per core) into
+#                    runs/study/, then its fundamental diagram runs/study/study-fd.png
+#                      make study [STUDY_WORKERS=2] [STUDY_SWEEP=sweeps/other.toml]
 #   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
 #   make bench       run the benchmarks of the Release build
 #   make format      clang-format -i the C++ sources in src tests bench
@@ -55,13 +61,19 @@ VERIFY_ARGS    ?=
 GEOMETRIES_DIR   ?= runs/verify-geometries
 GEOMETRIES_SEEDS ?=
 GEOMETRIES_ARGS  ?=
+# the demand study (make study); an empty STUDY_WORKERS means one worker per core
+STUDY_SWEEP   ?= sweeps/etoile-study.toml
+STUDY_DIR     ?= runs/study
+STUDY_WORKERS ?=
+# the Python module as the build leaves it (docs/python.md)
+PYTHONPATH_BUILD := $(BUILD_DIR)/python
 COMPARE        ?= runs/etoile-rush-entering
 COMPARE_OUT    ?= runs/compare
 
 FORMAT_DIRS := src tests bench
 
 .PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify \
-        verify-geometries verify-lone compare bench format format-check clean
+        verify-geometries verify-lone study compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -85,6 +97,7 @@ test: deps build build-asan
 	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE browser
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
 	$(PYTHON) -m unittest discover -s tests/figures
+	PYTHONPATH=$(PYTHONPATH_BUILD) $(PYTHON) -m unittest discover -s tests/python
 	@$(MAKE) --no-print-directory test-browser
 
 # The pieces of `test`, each on its own (they do not rebuild).
@@ -96,6 +109,7 @@ test-asan:
 
 test-python:
 	$(PYTHON) -m unittest discover -s tests/figures
+	PYTHONPATH=$(PYTHONPATH_BUILD) $(PYTHON) -m unittest discover -s tests/python
 
 # replay.html in Debian's chromium (tests/browser/replay.test.mjs, the ctest labelled browser)
 test-browser:
@@ -146,6 +160,12 @@ verify-geometries: deps build
 # the lone-vehicle bar over generated roundabouts, every count zero (exit 1 when it fails)
 verify-lone: deps build
 	LANEFREE_FULL_BAR=1 ./$(BUILD_DIR)/lanefree_tests --gtest_filter='Generated/LoneVehicles.*'
+
+# sixty runs on a local Dask cluster; a second `make study` skips the finished ones
+study: deps build
+	PYTHONPATH=$(PYTHONPATH_BUILD) $(PYTHON) -m lanefree.sweep $(STUDY_SWEEP) \
+	    $(if $(strip $(STUDY_WORKERS)),--workers $(STUDY_WORKERS))
+	$(PYTHON) scripts/study_figure.py $(STUDY_DIR)
 
 # the two policies' diagrams overlaid (runs made by `make run` and
 # `make run SCENARIO=scenarios/etoile-rush-entering.toml`)

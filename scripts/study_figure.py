@@ -1,0 +1,134 @@
+#!/usr/bin/python3
+"""The fundamental diagram of a demand study (make study, sweeps/etoile-study.toml).
+
+Usage:
+    /usr/bin/python3 scripts/study_figure.py SWEEP_DIR [--out FILE] [--base-total N]
+
+Reads SWEEP_DIR/results.csv (written by python3 -m lanefree.sweep) and, for each
+run, its macro.csv and summary.json. Each run gives one point: the means over
+its release window (macro samples starting before the last release) of
+`on_roundabout` (vehicles on the ring) and of `exited` per minute. Runs of one
+policy and demand level (demand.generate.total / N, N = 1600 by default, the
+rush hour) differ only by seed: their mean is drawn with bars from the lowest
+to the highest seed, and the levels of each policy are joined in order. Every
+minute sample of every run is drawn faintly behind.
+
+Writes FILE (default SWEEP_DIR/study-fd.png) atomically. Bad input: one
+message on stderr naming the file, exit status 2, no PNG written.
+"""
+
+import argparse
+import csv
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import figures  # noqa: E402,F401  (sets the Agg backend)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+POLICIES = {False: ("rotating priority", "#1f77b4", "o"),
+            True: ("entering priority", "#d62728", "s")}
+
+
+def fail(msg):
+    print(f"study_figure.py: error: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_macro(path):
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except OSError as e:
+        fail(f"{path}: cannot read ({e.strerror})")
+    for k in ("t_start", "t_end", "on_roundabout", "exited"):
+        if not rows or k not in rows[0]:
+            fail(f"{path}: expected a macro.csv with column {k}")
+    return rows
+
+
+def run_point(run_dir):
+    """(entering_priority, total, ring samples, exits/min samples, window means)."""
+    summary_path = os.path.join(run_dir, "summary.json")
+    try:
+        with open(summary_path, encoding="utf-8") as f:
+            s = json.load(f)
+        entering = bool(s["parameters"]["policy"]["entering_priority"])
+        total = int(s["parameters"]["demand"]["generate"]["total"])
+        last_release = float(s["drain"]["last_release_s"])
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        fail(f"{summary_path}: expected a summary.json of a generated demand ({e})")
+    rows = read_macro(os.path.join(run_dir, "macro.csv"))
+    ring, exits, window = [], [], []
+    for r in rows:
+        t0, t1 = float(r["t_start"]), float(r["t_end"])
+        if t1 <= t0:
+            continue
+        ring.append(float(r["on_roundabout"]))
+        exits.append(float(r["exited"]) * 60.0 / (t1 - t0))
+        window.append(t0 < last_release)
+    ring, exits, window = np.array(ring), np.array(exits), np.array(window)
+    if not window.any():
+        fail(f"{run_dir}/macro.csv: no sample inside the release window")
+    return entering, total, ring, exits, (ring[window].mean(), exits[window].mean())
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sweep_dir")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--base-total", type=int, default=1600,
+                    help="demand.generate.total of the 1x level (default 1600, the rush hour)")
+    args = ap.parse_args(argv)
+    table = os.path.join(args.sweep_dir, "results.csv")
+    try:
+        with open(table, newline="", encoding="utf-8") as f:
+            results = list(csv.DictReader(f))
+    except OSError as e:
+        fail(f"{table}: cannot read ({e.strerror})")
+    if not results or "run" not in results[0]:
+        fail(f"{table}: expected the results.csv of a sweep (column run)")
+
+    groups = {}  # (entering, total) -> [(ring mean, exits mean)]
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for r in results:
+        entering, total, ring, exits, point = run_point(os.path.join(args.sweep_dir, r["run"]))
+        groups.setdefault((entering, total), []).append(point)
+        ax.scatter(ring, exits, s=4, color=POLICIES[entering][1], alpha=0.12, linewidths=0)
+    for entering, (label, colour, marker) in POLICIES.items():
+        levels = sorted(t for (e, t) in groups if e == entering)
+        if not levels:
+            continue
+        xs, ys = [], []
+        for t in levels:
+            pts = np.array(groups[(entering, t)])
+            x, y = pts.mean(axis=0)
+            xs.append(x)
+            ys.append(y)
+            ax.errorbar(x, y, xerr=[[x - pts[:, 0].min()], [pts[:, 0].max() - x]],
+                        yerr=[[y - pts[:, 1].min()], [pts[:, 1].max() - y]], fmt=marker,
+                        color=colour, ms=6, capsize=3, lw=1.2)
+            ax.annotate(f"{t / args.base_total:g}x", (x, y), textcoords="offset points",
+                        xytext=(6, -12 if entering else 6), fontsize=8, color=colour)
+        seeds = len(groups[(entering, levels[0])])
+        ax.plot(xs, ys, "-", color=colour, lw=1.2,
+                label=f"{label}: mean of {seeds} seeds, bars lowest to highest seed")
+    ax.set_xlabel("vehicles on the ring (release-window mean of the minute samples)")
+    ax.set_ylabel("exits per minute")
+    ax.set_title("Étoile, rush-hour profile at 0.25x-1.5x demand: fundamental diagram")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    out = args.out or os.path.join(args.sweep_dir, "study-fd.png")
+    tmp = f"{out}.partial-{os.getpid()}.png"
+    fig.tight_layout()
+    fig.savefig(tmp, dpi=120)
+    os.replace(tmp, out)
+    print(f"{out}: {len(results)} runs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
