@@ -73,7 +73,10 @@ class SweepTest(TempDirTestCase):
                     if pid in tried:
                         continue
                     tried.add(pid)
-                    os.kill(pid, signal.SIGKILL)
+                    try:
+                        os.kill(pid, signal.SIGKILL)
+                    except ProcessLookupError:  # gone already: try the next run
+                        break
                     time.sleep(0.2)
                     if os.path.isdir(p):  # died mid-run: nothing committed
                         killed = os.path.basename(p)[1:].split(".partial-")[0]
