@@ -2,8 +2,9 @@
 
     /usr/bin/python3 -m lanefree.sweep SWEEP.toml [--workers N | --scheduler ADDRESS]
 
-A sweep file lists runs as a grid (the Cartesian product of its lists) and/or
-one by one (docs/python.md has the whole format):
+A sweep file lists runs as grids (each the Cartesian product of its lists;
+[grid], or several [[grid]]) and/or one by one (docs/python.md has the whole
+format):
 
     [sweep]
     out = "runs/my-sweep"          # sweep directory: one directory a run, and results.csv
@@ -110,11 +111,15 @@ def read_sweep(path):
                "replay": opts.get("replay", False)}
 
     specs = []
-    grid = doc.get("grid")
-    if grid is not None:
-        where = f"{path}: [grid]"
+    grids = doc.get("grid", [])
+    if isinstance(grids, dict):
+        grids = [grids]
+    if not isinstance(grids, list):
+        _fail(path, "key 'grid': expected a table ([grid]) or an array of tables ([[grid]])")
+    for gi, grid in enumerate(grids):
+        where = f"{path}: [grid]" if len(grids) == 1 else f"{path}: grid[{gi}]"
         if not isinstance(grid, dict):
-            _fail(path, "key 'grid': expected a table")
+            _fail(where, "expected a table")
         _check_keys(where, grid, ["scenario", "seed", "set"])
         if "scenario" not in grid:
             _fail(where, "key 'scenario': expected a scenario file or a list of them, got nothing")
@@ -349,7 +354,12 @@ def main(argv=None):
                 print(f"[{done[0]}/{len(todo)}] {label}: audit {verdict}, {summary['exited']}/"
                       f"{summary['trips']} out, {wall:.1f} s", flush=True)
 
-        run_tasks(todo, args.scheduler, workers, report)
+        try:
+            run_tasks(todo, args.scheduler, workers, report)
+        except KeyboardInterrupt:
+            print(f"interrupted: {done[0]} of {len(todo)} runs done; start the sweep again to "
+                  "go on (finished runs are kept)", file=sys.stderr, flush=True)
+            return 130
         remove_partials(out)
     rows = []
     for t in tasks:

@@ -142,6 +142,22 @@ class SweepTest(TempDirTestCase):
         self.assertEqual([r["set.demand.generate.total"] for r in rows], ["100", "110"])
         self.assertTrue(all(r["seed"] == "5" for r in rows))
 
+    def test_grids_and_single_runs_in_file_order(self):
+        from lanefree import sweep
+        path = self.path("grids.toml")
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(f"""[sweep]\nout = "o"\n
+[[grid]]\nscenario = "{RUSH}"\nseed = [1, 2]\n[grid.set]\n"speed.v_star" = [10.0, 11.0]\n
+[[grid]]\nscenario = "{RUSH}"\n[grid.set]\n"simulation.duration" = 60.0\n
+[[runs]]\nscenario = "{RUSH}"\nseed = 9\nset = {{ "speed.v_star" = 9.0 }}\n""")
+        options, specs = sweep.read_sweep(path)
+        self.assertEqual(options, {"out": "o", "trajectories": False, "replay": False})
+        self.assertEqual([(s["seed"], s["set"]) for s in specs],
+                         [(1, {"speed.v_star": 10.0}), (1, {"speed.v_star": 11.0}),
+                          (2, {"speed.v_star": 10.0}), (2, {"speed.v_star": 11.0}),
+                          (None, {"simulation.duration": 60.0}), (9, {"speed.v_star": 9.0})])
+        self.assertEqual(sweep.override_list(specs[0]), ["speed.v_star=10.0", "simulation.seed=1"])
+
     def test_bad_input_is_one_message_exit_2_and_nothing_written(self):
         path, out = self.write_sweep("[1]", "[100]")
         cases = [
