@@ -315,6 +315,8 @@ def main(argv=None):
                    help="workers of the local cluster (default: one per core)")
     g.add_argument("--scheduler", default=None,
                    help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786")
+    ap.add_argument("--table-only", action="store_true",
+                    help="run nothing: write results.csv from the runs finished so far")
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         print("error: --workers: expected an integer >= 1", file=sys.stderr)
@@ -334,7 +336,7 @@ def main(argv=None):
     print(f"sweep {args.sweep}: {n} runs, {n - len(todo)} finished before, {len(todo)} to run "
           f"-> {out}", flush=True)
     failed = []
-    if todo:
+    if todo and not args.table_only:
         workers = args.workers or default_workers()
         where = args.scheduler or f"a local cluster of {workers} workers"
         print(f"running on {where}", flush=True)
