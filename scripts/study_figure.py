@@ -10,7 +10,9 @@ its release window (macro samples starting before the last release) of
 `on_roundabout` (vehicles on the ring) and of `exited` per minute. Runs of one
 policy and demand level (demand.generate.total / N, N = 1600 by default, the
 rush hour) differ only by seed: their mean is drawn with bars from the lowest
-to the highest seed, and the levels of each policy are joined in order. Every
+to the highest seed, and the levels of each policy are joined in order (a
+level with fewer seeds than the others, in a sweep not yet finished, says
+how many). Every
 minute sample of every run is drawn faintly behind.
 
 Writes FILE (default SWEEP_DIR/study-fd.png) atomically. Bad input: one
@@ -103,6 +105,7 @@ def main(argv=None):
         if not levels:
             continue
         xs, ys = [], []
+        counts = sorted({len(groups[(entering, t)]) for t in levels})
         for t in levels:
             pts = np.array(groups[(entering, t)])
             x, y = pts.mean(axis=0)
@@ -111,9 +114,10 @@ def main(argv=None):
             ax.errorbar(x, y, xerr=[[x - pts[:, 0].min()], [pts[:, 0].max() - x]],
                         yerr=[[y - pts[:, 1].min()], [pts[:, 1].max() - y]], fmt=marker,
                         color=colour, ms=6, capsize=3, lw=1.2)
-            ax.annotate(f"{t / args.base_total:g}x", (x, y), textcoords="offset points",
+            note = "" if len(counts) == 1 else f" ({len(pts)} seeds)"
+            ax.annotate(f"{t / args.base_total:g}x{note}", (x, y), textcoords="offset points",
                         xytext=(6, -12 if entering else 6), fontsize=8, color=colour)
-        seeds = len(groups[(entering, levels[0])])
+        seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
         ax.plot(xs, ys, "-", color=colour, lw=1.2,
                 label=f"{label}: mean of {seeds} seeds, bars lowest to highest seed")
     ax.set_xlabel("vehicles on the ring (release-window mean of the minute samples)")
