@@ -34,11 +34,14 @@ double min_axis_overlap(const Body& a, const Body& b) {
   Body rb = b;
   ra.p = a.p - o;
   rb.p = b.p - o;
+  // each heading's cosine and sine once: the same values as unit() each time
+  const Vec2 ha = unit(a.theta);
+  const Vec2 hb = unit(b.theta);
   Vec2 ca[4];
   Vec2 cb[4];
-  body_corners(ra, ca);
-  body_corners(rb, cb);
-  const Vec2 axes[4] = {unit(a.theta), perp(unit(a.theta)), unit(b.theta), perp(unit(b.theta))};
+  body_corners(ra, ha, ca);
+  body_corners(rb, hb, cb);
+  const Vec2 axes[4] = {ha, perp(ha), hb, perp(hb)};
   double best = INFINITY;
   for (const Vec2& ax : axes) {
     const Interval ia = project(ca, ax);

@@ -37,15 +37,40 @@ double viscous_kernel(double d, double q, double lambda) {
   return d < lambda ? q * (lambda - d) * (lambda - d) : 0.0;
 }
 
-AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
+namespace {
+
+// The ego's part of (42)-(44), the same for all its neighbours: computed once per
+// ego and step (circular_nlfc), with the same operations as aura_coordinates.
+struct AuraEgo {
+  Vec2 p;
+  double r = 0.0;
+  double phi = 0.0;
+  Vec2 u;  // unit(phi + s_d), used only when s_d != 0
+  double s_d = 0.0;
+};
+
+AuraEgo aura_ego(Vec2 ego, double s_d) {
+  AuraEgo e;
+  e.p = ego;
+  e.r = norm(ego);
+  e.phi = std::atan2(ego.y, ego.x);
+  e.s_d = s_d;
+  if (std::abs(s_d) >= 1e-9) e.u = unit(e.phi + s_d);
+  return e;
+}
+
+// (42)-(44) for a neighbour at `other` whose norm and polar angle are rj, phij
+AuraPolar aura_with(const AuraEgo& e, Vec2 other, double rj, double phij) {
   AuraPolar out;
-  out.ri = norm(ego);
-  out.phii = std::atan2(ego.y, ego.x);
-  out.rj = norm(other);
-  out.phij = std::atan2(other.y, other.x);
+  out.ri = e.r;
+  out.phii = e.phi;
+  out.rj = rj;
+  out.phij = phij;
+  const double s_d = e.s_d;
+  const Vec2 ego = e.p;
   if (std::abs(s_d) < 1e-9) return out;
   // (42)-(43): lines through both vehicles at angle phi + s_d_i; centre where they cross
-  const Vec2 ui = unit(out.phii + s_d);
+  const Vec2 ui = e.u;
   const Vec2 uj = unit(out.phij + s_d);
   const double den = cross(ui, uj);
   if (std::abs(den) < 1e-9) return out;  // parallel lines: keep the roundabout frame
@@ -62,6 +87,12 @@ AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
   out.phij = std::atan2(other.y - c.y, other.x - c.x);
   out.transformed = true;
   return out;
+}
+
+}  // namespace
+
+AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
+  return aura_with(aura_ego(ego, s_d), other, norm(other), std::atan2(other.y, other.x));
 }
 
 double aura_distance(const AuraPolar& a, double p) {
@@ -123,9 +154,13 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   double phi_sum = 0.0;     // sum V' r_j sin(phi_i - phi_j) / d
   double lambda_int = 0.0;  // - sum (p (r_i - r_j) + r_j (1 - cos)) V' / d
   double M = 0.0;           // sum kappa(d) (g2(sin s_j) - g2(sin s_i)), g2 = identity
+  // the ego's share of the aura and of M, the same for every neighbour
+  const AuraEgo aura_i = aura_ego({xf, yf}, s_d);
+  const double sin_si = std::sin(me.s);
   for (const NeighborObs& nb : neighbors) {
     // Appendix B aura aligned with the ego's desired deviation
-    const AuraPolar ap = aura_coordinates({xf, yf}, {nb.xf, nb.yf}, s_d);
+    const double phi_j = std::atan2(nb.yf, nb.xf);
+    const AuraPolar ap = aura_with(aura_i, {nb.xf, nb.yf}, norm(Vec2{nb.xf, nb.yf}), phi_j);
     const double dphi = wrap_pi(ap.phii - ap.phij);
     const double dr = ap.ri - ap.rj;
     const double d = aura_distance(ap, p.p);  // (45), (15) when s_d = 0
@@ -134,8 +169,8 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
     phi_sum += ap.ri * vd * ap.rj * std::sin(dphi) / d;
     const double half = std::sin(0.5 * dphi);
     lambda_int -= (p.p * dr + 2.0 * ap.rj * half * half) * vd / d;
-    const double sj = wrap_pi(nb.theta - (std::atan2(nb.yf, nb.xf) + 0.5 * kPi));
-    M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - std::sin(me.s));
+    const double sj = wrap_pi(nb.theta - (phi_j + 0.5 * kPi));
+    M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - sin_si);
   }
   // (14) Phi; G is off as in the paper
   const double Phi = phi_sum / omega_star;

@@ -12,9 +12,11 @@ double polygon_area(const Vec2* poly, int n) {
 }
 
 
-double rectangle_overlap_area(const Body& a, const Body& b) {
-  Vec2 ca[4], cb[4];
-  body_corners(a, ca);  // counter-clockwise
+namespace {
+
+// the area of b inside the rectangle whose counter-clockwise corners are ca
+double overlap_area_with(const Vec2 ca[4], const Body& b) {
+  Vec2 cb[4];
   body_corners(b, cb);
   Vec2 buf1[16], buf2[16];
   int n = 4;
@@ -30,6 +32,14 @@ double rectangle_overlap_area(const Body& a, const Body& b) {
   return n >= 3 ? polygon_area(cur, n) : 0.0;
 }
 
+}  // namespace
+
+double rectangle_overlap_area(const Body& a, const Body& b) {
+  Vec2 ca[4];
+  body_corners(a, ca);  // counter-clockwise
+  return overlap_area_with(ca, b);
+}
+
 Body density_rectangle(Vec2 p, double theta, double vehicle_length, const DensityParams& dp) {
   const Vec2 front = p + vehicle_length * unit(theta);
   Body r;
@@ -42,7 +52,22 @@ Body density_rectangle(Vec2 p, double theta, double vehicle_length, const Densit
 
 double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g, double road_sample) {
   double covered = 0.0;
-  for (const Body& o : others) covered += rectangle_overlap_area(rect, o);
+  Vec2 ca[4];
+  body_corners(rect, ca);  // counter-clockwise
+  // a body wholly beyond one edge line of the rectangle (by more than 1 mm) is
+  // clipped away by that edge: its area is exactly 0 and it is skipped (the sum
+  // is the same); the body lies within reach = |(length, width/2)| of its rear point
+  const Vec2 rh = unit(rect.theta);
+  const Vec2 rn = perp(rh);
+  constexpr double kMargin = 1e-3;  // m, far above the rounding of the clipping
+  for (const Body& o : others) {
+    const double reach = std::sqrt(o.length * o.length + 0.25 * o.width * o.width) + kMargin;
+    const Vec2 rel = o.p - rect.p;
+    const double l = dot(rel, rh);
+    const double w = dot(rel, rn);
+    if (l < -reach || l > rect.length + reach || std::abs(w) > 0.5 * rect.width + reach) continue;
+    covered += overlap_area_with(ca, o);
+  }
   if (covered <= 0.0) return 0.0;
   // on-road share of the rectangle, by sampling cell centres
   const int nl = std::max(1, static_cast<int>(std::round(rect.length / road_sample)));

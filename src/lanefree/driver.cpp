@@ -78,7 +78,7 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
   const double half = 0.5 * vp.width;
   for (const Body& b : bodies) {
     if (set.full()) return;
-    if (norm(b.p - p) > 2.0 * vp.length + 6.0) continue;
+    if (norm_greater(b.p - p, 2.0 * vp.length + 6.0)) continue;
     Vec2 c[4];
     body_corners(b, c);
     double lmin = 1e9, lmax = -1e9, emin = 1e9, emax = -1e9;
