@@ -4,6 +4,8 @@
 #                    browser test's npm packages (scripts/install-npm-deps.sh)
 #   make build       Release build in build/ (warnings are errors)
 #   make build-asan  Debug + AddressSanitizer/UBSan build in build-asan/ (no benchmarks)
+#   make build-tsan  RelWithDebInfo + ThreadSanitizer build in build-tsan/ (tests only)
+#   make test-tsan   the threaded tests ($(TSAN_TESTS)) under ThreadSanitizer (part of make test)
 #   make test        deps, both builds, ctest on both (ASan skips tests labelled slow),
 #                    then the Python figure tests and the browser test of replay.html
 #   make run         simulate $(SCENARIO) (default: the rush hour, scenarios/etoile-rush.toml)
@@ -24,7 +26,9 @@
 #                    lateral positions, held to the whole bar (LANEFREE_FULL_BAR=1; make test
 #                    runs the same trips as a ratchet on the counts measured on 2026-12-17)
 #   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
-#   make bench       run the benchmarks of the Release build
+#   make bench       run the benchmarks of the Release build: the rush hour and generated
+#                    roundabouts at 1 and 2 threads (real-time factor, vehicle updates/s,
+#                    pair evaluations/s; docs/benchmarks.md), then the kernels
 #   make format      clang-format -i the C++ sources in src tests bench
 #   make clean       remove build/ and build-asan/ (runs/ is kept)
 
@@ -36,6 +40,9 @@ CTEST_JOBS ?= 2
 
 BUILD_DIR ?= build
 ASAN_DIR  ?= build-asan
+TSAN_DIR  ?= build-tsan
+# the tests of the threaded code, run under ThreadSanitizer by test-tsan
+TSAN_TESTS ?= WorkerPool.*:Threads.*:TrajectoryWriter.*
 
 SCENARIO     ?= scenarios/etoile-rush.toml
 OUT          ?= runs/$(basename $(notdir $(SCENARIO)))
@@ -60,7 +67,7 @@ COMPARE_OUT    ?= runs/compare
 
 FORMAT_DIRS := src tests bench
 
-.PHONY: all deps build build-asan test test-cpp test-asan test-python test-browser run verify \
+.PHONY: all deps build build-asan build-tsan test test-cpp test-asan test-tsan test-python test-browser run verify \
         verify-geometries verify-lone compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
@@ -81,9 +88,15 @@ build-asan: deps
 	      -DLANEFREE_BENCH=OFF -DLANEFREE_WERROR=ON
 	ninja -C $(ASAN_DIR) -j $(JOBS)
 
-test: deps build build-asan
+build-tsan: deps
+	cmake -S . -B $(TSAN_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLANEFREE_TSAN=ON \
+	      -DLANEFREE_BENCH=OFF -DLANEFREE_WERROR=ON
+	ninja -C $(TSAN_DIR) -j $(JOBS) lanefree_tests
+
+test: deps build build-asan build-tsan
 	ctest --test-dir $(BUILD_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE browser
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
+	@$(MAKE) --no-print-directory test-tsan
 	$(PYTHON) -m unittest discover -s tests/figures
 	@$(MAKE) --no-print-directory test-browser
 
@@ -93,6 +106,10 @@ test-cpp:
 
 test-asan:
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
+
+# halt_on_error: any data race fails the run (exit code 66)
+test-tsan:
+	TSAN_OPTIONS="halt_on_error=1 exitcode=66" ./$(TSAN_DIR)/lanefree_tests --gtest_filter='$(TSAN_TESTS)'
 
 test-python:
 	$(PYTHON) -m unittest discover -s tests/figures
@@ -171,5 +188,5 @@ format-check:
 	     -print0 | xargs -0 -r clang-format --dry-run -Werror
 
 clean:
-	rm -rf $(BUILD_DIR) $(ASAN_DIR)
+	rm -rf $(BUILD_DIR) $(ASAN_DIR) $(TSAN_DIR)
 	find scripts tests -type d -name __pycache__ -prune -exec rm -rf {} +

@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 
 #include "lanefree/generator.hpp"
+#include "lanefree/parallel.hpp"
 #include "lanefree/replay.hpp"
 #include "lanefree/run.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -202,6 +203,13 @@ int main(int argc, char** argv) {
   run->add_flag("--no-trajectories", no_traj, "do not write trajectories.csv");
   bool no_replay = false;
   run->add_flag("--no-replay", no_replay, "do not write replay.html");
+  int threads = lanefree::hardware_threads();
+  run->add_option("--threads", threads,
+                  "worker threads for the per-vehicle stages (default: the machine's cores); "
+                  "the outputs are the same at every count")
+      ->check(CLI::Range(1, 256));
+  bool gzip = false;
+  run->add_flag("--gzip", gzip, "write trajectories.csv.gz (gzip, the same columns) instead of trajectories.csv");
 
   std::string check_path;
   std::vector<std::string> check_sets;
@@ -321,6 +329,8 @@ int main(int argc, char** argv) {
   opt.cancel = &g_cancel;
   opt.write_trajectories = !no_traj;
   opt.write_replay = !no_replay;
+  opt.threads = threads;
+  opt.gzip_trajectories = gzip;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   double last_line = -1e9;
   if (!quiet) {

@@ -17,6 +17,7 @@
 #include "lanefree/macro.hpp"
 #include "lanefree/replay.hpp"
 #include "lanefree/scenario_io.hpp"
+#include "lanefree/trajectory_writer.hpp"
 #include "lanefree/version.hpp"
 
 namespace lanefree {
@@ -136,8 +137,6 @@ void write_text(const fs::path& p, const std::string& text) {
   if (!f) throw std::runtime_error("cannot write " + p.string());
 }
 
-constexpr const char* kConflictNames[] = {"none", "cross", "leader", "contact"};
-
 std::string fmt_opt(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : std::string(); }
 
 nlohmann::json corridors_json(const Model& m) {
@@ -254,16 +253,14 @@ void write_file_atomically(const fs::path& out, const std::string& text) {
 RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   auto model = std::make_shared<const Model>(scenario);
-  Simulation sim(model);
+  Simulation sim(model, opt.threads);
   StagedDir dir(opt.out_dir);
 
-  std::FILE* traj = nullptr;
-  if (opt.write_trajectories) {
-    traj = std::fopen((dir.path() / "trajectories.csv").c_str(), "wb");
-    if (!traj) throw std::runtime_error("cannot write " + (dir.path() / "trajectories.csv").string());
-    std::setvbuf(traj, nullptr, _IOFBF, 1 << 20);
-    std::fputs("t,id,x,y,theta,v,F,delta,phase,s_d,in_corridor,offroad,v_desired,conflict,conflict_with\n", traj);
-  }
+  // formatted and written on the writer's own thread
+  std::optional<TrajectoryWriter> traj;
+  if (opt.write_trajectories)
+    traj.emplace(dir.path() / (opt.gzip_trajectories ? "trajectories.csv.gz" : "trajectories.csv"),
+                 opt.gzip_trajectories);
   std::optional<ReplayRecorder> replay;
   if (opt.write_replay)
     replay.emplace(scenario.params.simulation.dt, scenario.params.output.replay_interval,
@@ -277,7 +274,6 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   std::vector<MacroVehicle> seen;
   std::vector<int> queues(entrances, 0);
   std::size_t due = sim.due();
-  fmt::memory_buffer buf;
   const double duration = scenario.params.simulation.duration;
   double next_progress = 0.0;
   while (!sim.finished()) {
@@ -289,14 +285,7 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
     const std::int64_t step = sim.state().step;
     sim.step(rows);
     if (replay) replay->record(step, rows);
-    if (traj) {
-      buf.clear();
-      for (const Row& r : rows)
-        fmt::format_to(std::back_inserter(buf), "{:.3f},{},{:.6f},{:.6f},{:.7f},{:.6f},{:.6f},{:.7f},{},{:.6f},{:d},{:.4f},{:.3f},{},{}\n",
-                       t, r.id, r.x, r.y, r.theta, r.v, r.F, r.delta, to_string(r.phase), r.s_d,
-                       r.in_corridor ? 1 : 0, r.offroad, r.v_desired, kConflictNames[r.conflict], r.conflict_with);
-      std::fwrite(buf.data(), 1, buf.size(), traj);
-    }
+    if (traj) traj->write(t, rows);
     seen.clear();
     for (const Row& r : rows) seen.push_back({r.id, r.x, r.y, r.v});
     for (std::size_t k = 0; k < entrances; ++k) queues[k] = static_cast<int>(sim.queue_length(k));
@@ -313,8 +302,8 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
       next_progress = sim.time() + 1.0;
     }
   }
-  if (traj && std::fclose(traj) != 0) throw std::runtime_error("cannot write trajectories.csv");
-  if (res.cancelled) return res;  // the staged directory is removed
+  if (res.cancelled) return res;  // the staged directory is removed (the writer stops unclosed)
+  if (traj) traj->close();
   sim.finalize();
   {
     const WorldState& ws = sim.state();
@@ -394,6 +383,7 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   // wall time is the one non-deterministic value: kept apart so that the rest compares byte for byte
   nlohmann::json out = s;
   out["timing"] = {{"wall_time_s", res.wall_seconds},
+                   {"threads", sim.threads()},
                    {"real_time_factor", res.wall_seconds > 0 ? res.simulated_seconds / res.wall_seconds : 0.0}};
   write_text(dir.path() / "summary.json", out.dump(2) + "\n");
   if (replay) {

@@ -23,6 +23,8 @@ struct RunOptions {
   std::string out_dir;                          // final run directory
   bool write_trajectories = true;
   bool write_replay = true;  // replay.html (recorded whether or not trajectories are)
+  bool gzip_trajectories = false;  // trajectories.csv.gz instead of trajectories.csv
+  int threads = 1;  // workers for the per-vehicle stages; the outputs are the same at any count
   const std::atomic<bool>* cancel = nullptr;    // set asynchronously to abandon the run
   // progress callback: (simulated time, duration, vehicles on the network)
   std::function<void(double, double, size_t)> progress;

@@ -5,6 +5,7 @@
 
 #include "lanefree/collision.hpp"
 #include "lanefree/geometry.hpp"
+#include "lanefree/parallel.hpp"
 
 namespace lanefree {
 
@@ -209,9 +210,9 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   const double s_ego = ring_angle(ego);
   const bool ego_spiral = ego.on_ring && std::abs(s_ego) < kMaxSpiral;
   for (const MotionObs& ob : obstacles) {
-    const double dist = norm(ob.p - ego.p);
-    if (dist >= d_leader) continue;
-    const bool crossings = dist < d_th;
+    const Vec2 rel = ob.p - ego.p;
+    if (norm_at_least(rel, d_leader)) continue;
+    const bool crossings = norm_less(rel, d_th);
     // (ii) a possible cross-point of the two predicted paths
     Vec2 cand[2];
     int nc = 0;
@@ -396,7 +397,8 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const size_t> which,
                                        const std::function<double(const Body&)>& offroad_depth,
                                        double road_tolerance, double road_slack,
-                                       std::vector<double>* brake_steer, double max_lateral_accel) {
+                                       std::vector<double>* brake_steer, double max_lateral_accel,
+                                       WorkerPool* pool) {
   const size_t n = states.size();
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
@@ -427,7 +429,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     for (size_t k = 0; k < len; ++k) {
       const Body& ba = at(a, k);
       const Body& bb = at(b, k);
-      if (norm(ba.p - bb.p) >= touch) continue;
+      if (norm_at_least(ba.p - bb.p, touch)) continue;
       if (bodies_overlap(grown_body(ba, c), grown_body(bb, c))) return k;
     }
     return npos;
@@ -443,19 +445,20 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   std::vector<int> near;
   std::vector<size_t> others;  // i's neighbours that its paths could meet, in index order
-  auto gather = [&](size_t i) {
-    grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, near);
+  auto gather_into = [&](size_t i, std::vector<int>& found, std::vector<size_t>& out) {
+    grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, found);
     const Body now_i = body_now(i);
-    others.clear();
-    for (int jj : near) {
+    out.clear();
+    for (int jj : found) {
       const size_t j = static_cast<size_t>(jj);
       if (j == i) continue;
       const Body now_j = body_now(j);
       if (bodies_overlap(now_i, now_j)) continue;  // in contact already: the audit has it
-      if (norm(now_i.p - now_j.p) >= touch + stop_reach(i) + stop_reach(j)) continue;
-      others.push_back(j);
+      if (norm_at_least(now_i.p - now_j.p, touch + stop_reach(i) + stop_reach(j))) continue;
+      out.push_back(j);
     }
   };
+  auto gather = [&](size_t i) { gather_into(i, near, others); };
   // the clearance grows with the pair's speed, from none at rest (a standing
   // vehicle may creep up to another) to `clearance` at 2 m/s
   auto clear_of = [&](size_t i, size_t j) {
@@ -463,10 +466,10 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   };
   // pass 1, the flags: the first of `others` whose braking or commit path i's
   // commit path meets
-  auto flag = [&](size_t i) {
+  auto flag_with = [&](size_t i, std::vector<int>& found, std::vector<size_t>& out) {
     if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
-    gather(i);
-    for (size_t j : others) {
+    gather_into(i, found, out);
+    for (size_t j : out) {
       const double c = clear_of(i, j);
       if (first_meet(commit_of(i), braking_of(j), c) != npos ||
           first_meet(commit_of(i), commit_of(j), c) != npos) {
@@ -475,6 +478,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       }
     }
   };
+  auto flag = [&](size_t i) { flag_with(i, near, others); };
   // pass 2, the steering a flagged vehicle brakes with. Its braking path is held
   // against what each neighbour will do: an unflagged one's commit path, a
   // flagged one's braking path (its wheels' until it has chosen, then the one
@@ -559,7 +563,19 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     brake_with(i, (*brake_steer)[i], braking[i]);
     return true;
   };
-  if (which.empty()) {
+  if (which.empty() && pool != nullptr && pool->threads() > 1) {
+    // pass 1 on the workers: every path rolled first (each in its own slot, the
+    // same bodies as when rolled on demand), then each vehicle's flag in its slot
+    pool->for_each(n, [&](size_t i, int) {
+      braking_of(i);
+      commit_of(i);
+    });
+    std::vector<std::vector<int>> nears(static_cast<size_t>(pool->threads()));
+    std::vector<std::vector<size_t>> otherss(nears.size());
+    pool->for_each(n, [&](size_t i, int worker) {
+      flag_with(i, nears[static_cast<size_t>(worker)], otherss[static_cast<size_t>(worker)]);
+    });
+  } else if (which.empty()) {
     for (size_t i = 0; i < n; ++i) flag(i);
   } else {
     for (size_t i : which) flag(i);

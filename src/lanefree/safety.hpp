@@ -13,6 +13,8 @@
 
 namespace lanefree {
 
+class WorkerPool;
+
 // What the safety controller knows of a vehicle (ego or obstacle).
 struct MotionObs {
   int id = 0;
@@ -125,6 +127,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        const std::function<double(const Body&)>& offroad_depth = {},
                                        double road_tolerance = 0.0, double road_slack = 0.0,
                                        std::vector<double>* brake_steer = nullptr,
-                                       double max_lateral_accel = 0.0);
+                                       double max_lateral_accel = 0.0,
+                                       WorkerPool* pool = nullptr);
 
 }  // namespace lanefree

@@ -18,8 +18,9 @@ constexpr double kEntryRelaxLength = 10.0;
 
 }  // namespace
 
-Simulation::Simulation(std::shared_ptr<const Model> model)
-    : model_(std::move(model)), grid_(model_->extent, 20.0) {
+Simulation::Simulation(std::shared_ptr<const Model> model, int threads)
+    : model_(std::move(model)), grid_(model_->extent, 20.0),
+      pool_(std::make_unique<WorkerPool>(std::max(1, threads))) {
   const ScenarioDef& sc = model_->scenario;
   const Params& P = sc.params;
   SplitMix64 rng(P.simulation.seed);
@@ -187,7 +188,8 @@ bool Simulation::release_spot_free(const Trip& t) const {
              P.vehicle.width + 0.2};
   for (size_t i = 0; i < state_.size(); ++i) {
     const Vec2 q{state_.x[i], state_.y[i]};
-    if (norm(q - p) > 3.0 * (P.vehicle.length + P.release.clear_distance) + P.vehicle.width) continue;
+    if (norm_greater(q - p, 3.0 * (P.vehicle.length + P.release.clear_distance) + P.vehicle.width))
+      continue;
     if (bodies_overlap(probe, {q, state_.theta[i], P.vehicle.length, P.vehicle.width})) return false;
   }
   return true;
@@ -302,9 +304,12 @@ void Simulation::audit_state() {
   // exact collisions: every pair within the (39) distance, found through the grid
   grid_.build(state_.x, state_.y);
   const double d_nc = no_collision_distance(vp.length, vp.width);
-  std::vector<std::uint64_t> now;
-  std::vector<int> near;
-  for (size_t i = 0; i < n; ++i) {
+  // each vehicle's overlaps with the higher indices in its own slot, joined in index order
+  std::vector<std::vector<std::uint64_t>> found(n);
+  std::vector<double> depth_of(n, 0.0);
+  scratch_.resize(static_cast<size_t>(pool_->threads()));
+  pool_->for_each(n, [&](size_t i, int worker) {
+    std::vector<int>& near = scratch_[static_cast<size_t>(worker)].near;
     const Body bi{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
     grid_.query(state_.x[i], state_.y[i], d_nc + 1e-6, near);
     for (int jj : near) {
@@ -314,9 +319,14 @@ void Simulation::audit_state() {
       if (!collide(bi, bj)) continue;
       const auto a = static_cast<std::uint64_t>(std::min(state_.trip[i], state_.trip[j]));
       const auto b = static_cast<std::uint64_t>(std::max(state_.trip[i], state_.trip[j]));
-      now.push_back(a << 32 | b);
-      audit_.max_overlap_depth = std::max(audit_.max_overlap_depth, overlap_depth(bi, bj));
+      found[i].push_back(a << 32 | b);
+      depth_of[i] = std::max(depth_of[i], overlap_depth(bi, bj));
     }
+  });
+  std::vector<std::uint64_t> now;
+  for (size_t i = 0; i < n; ++i) {
+    now.insert(now.end(), found[i].begin(), found[i].end());
+    audit_.max_overlap_depth = std::max(audit_.max_overlap_depth, depth_of[i]);
   }
   std::sort(now.begin(), now.end());
   for (std::uint64_t k : now) {
@@ -329,25 +339,31 @@ void Simulation::audit_state() {
   overlapping_.swap(now);
   if (!overlapping_.empty() && P.simulation.stop_on_collision) stopped_ = true;
 
+  // the per-vehicle tests on the workers, each in its own slot
+  std::vector<std::uint8_t> wrong(n, 0);
+  pool_->for_each(n, [&](size_t i, int) {
+    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+    const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
+    state_.offroad[i] = m.geometry.body_offroad_depth(b);
+    const Corridor& c = m.corridor(t.origin, t.destination);
+    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping());
+    wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
+               wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
+  });
   for (size_t i = 0; i < n; ++i) {
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
-    const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
-    const double depth = m.geometry.body_offroad_depth(b);
+    const double depth = state_.offroad[i];
     audit_.max_offroad_depth = std::max(audit_.max_offroad_depth, depth);
     if (depth > P.simulation.offroad_tolerance) {
       ++audit_.offroad_steps;
       ++t.offroad_steps;
     }
-    const Corridor& c = m.corridor(t.origin, t.destination);
     // a vehicle leaving by a wrong branch is out of its corridor by definition
-    state_.offroad[i] = depth;
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping());
     if (!state_.in_corridor[i]) {
       ++audit_.corridor_violations;
       ++t.corridor_violations;
     }
-    if (zone_of(state_.phase[i]) == Zone::Ring &&
-        wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i])) {
+    if (wrong[i] != 0) {
       ++audit_.wrong_way_steps;
       ++t.wrong_way_steps;
     }
@@ -370,7 +386,7 @@ void Simulation::control(std::vector<Row>& rows) {
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
   constexpr double kActualSkew = deg2rad(30.0);  // D34
-  for (size_t i = 0; i < n; ++i) {
+  pool_->for_each(n, [&](size_t i, int) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& cor = m.corridor(t.origin, t.destination);
     const Vec2 p{state_.x[i], state_.y[i]};
@@ -417,7 +433,7 @@ void Simulation::control(std::vector<Row>& rows) {
       mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
       mo.circular = false;
     }
-  }
+  });
   // sense (2): density of the ring sector ahead of each entrance, for (20)
   std::vector<double> rho_sec(m.sectors.size(), 0.0);
   for (size_t i = 0; i < n; ++i) {
@@ -430,12 +446,15 @@ void Simulation::control(std::vector<Row>& rows) {
 
   // control: each vehicle decides from the snapshot (grid built by the audit stage)
   std::vector<double> newF(n), newDelta(n);
-  std::vector<int> near;
-  std::vector<MotionObs> obstacles;
-  std::vector<Body> bodies;
+  scratch_.resize(static_cast<size_t>(pool_->threads()));
   const double density_reach = P.density.L + P.density.W + 2.0 * sigma;
-  // sense (3) and decide for vehicle i; `ignore` (an index or n) is left out of its obstacles
-  auto sense_and_decide = [&](size_t i, size_t ignore) {
+  // sense (3) and decide for vehicle i with a worker's scratch; `ignore` (an index
+  // or n) is left out of its obstacles
+  auto sense_and_decide_with = [&](SenseScratch& sc, size_t i, size_t ignore) {
+    std::vector<int>& near = sc.near;
+    std::vector<NeighborObs>& neighbors = sc.neighbors;
+    std::vector<MotionObs>& obstacles = sc.obstacles;
+    std::vector<Body>& bodies = sc.bodies;
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
     // the safety controller's vicinity (it keeps leaders out to D_s + 2 sigma + 2 m)
@@ -444,7 +463,7 @@ void Simulation::control(std::vector<Row>& rows) {
                                  P.safety.D_s + 2.0 * sigma + 2.0);
     const double reach = std::max({m.interaction_cutoff + 2.0 * sigma, d_th, density_reach});
     grid_.query(state_.x[i], state_.y[i], reach, near);
-    scratch_neighbors_.clear();
+    neighbors.clear();
     obstacles.clear();
     bodies.clear();
     const Vec2 fi = motion[i].front;
@@ -452,7 +471,7 @@ void Simulation::control(std::vector<Row>& rows) {
       const size_t j = static_cast<size_t>(jj);
       if (j == i) continue;
       const Vec2 pj{state_.x[j], state_.y[j]};
-      if (norm(motion[j].front - fi) <= m.interaction_cutoff) {
+      if (norm_at_most(motion[j].front - fi, m.interaction_cutoff)) {
         NeighborObs nb;
         nb.xf = motion[j].front.x;
         nb.yf = motion[j].front.y;
@@ -461,10 +480,11 @@ void Simulation::control(std::vector<Row>& rows) {
         // entering priority: rotating vehicles see entering ones with an amplified potential
         if (P.policy.entering_priority && motion[j].entering && !motion[i].entering)
           nb.weight = P.policy.entering_factor;
-        scratch_neighbors_.push_back(nb);
+        neighbors.push_back(nb);
       }
-      if (norm(pj - motion[i].p) < d_th && j != ignore) obstacles.push_back(motion[j]);
-      if (norm(pj - motion[i].p) < density_reach)
+      const Vec2 rel = pj - motion[i].p;
+      if (j != ignore && norm_less(rel, d_th)) obstacles.push_back(motion[j]);
+      if (norm_less(rel, density_reach))
         bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
     }
     EgoContext ego{{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]},
@@ -479,7 +499,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    rho_sec[static_cast<size_t>(t.origin)],
                    state_.line_lifted[i] != 0,
                    motion[i]};
-    Decision d = decide(m, ego, {scratch_neighbors_, obstacles, bodies});
+    Decision d = decide(m, ego, {neighbors, obstacles, bodies});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
     const double F_cap = (vp.v_max - state_.v[i]) / dt;
     if (d.F > F_cap) {
@@ -488,9 +508,21 @@ void Simulation::control(std::vector<Row>& rows) {
     }
     return d;
   };
+  // the decisions, each in its own slot; the books are kept afterwards in index order
+  std::vector<Decision> decisions(n);
+  std::vector<std::int64_t> pairs(n);
+  pool_->for_each(n, [&](size_t i, int worker) {
+    SenseScratch& sc = scratch_[static_cast<size_t>(worker)];
+    decisions[i] = sense_and_decide_with(sc, i, n);
+    pairs[i] = static_cast<std::int64_t>(sc.neighbors.size());
+  });
+  // the mutual-hold release (sequential) decides again with the first scratch
+  auto sense_and_decide = [&](size_t i, size_t ignore) {
+    return sense_and_decide_with(scratch_[0], i, ignore);
+  };
   for (size_t i = 0; i < n; ++i) {
-    Decision d = sense_and_decide(i, n);
-    audit_.neighbor_pairs += static_cast<std::int64_t>(scratch_neighbors_.size());
+    const Decision& d = decisions[i];
+    audit_.neighbor_pairs += pairs[i];
     newF[i] = d.F;
     newDelta[i] = d.delta;
     state_.s_d[i] = s_d[i];
@@ -687,7 +719,7 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
     const auto depth = [&](const Body& b) { return m.geometry.body_offroad_depth(b); };
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
                                 tol, m.params().safety.guard_road_slack, &brake_steer,
-                                m.params().safety.guard_lateral_accel);
+                                m.params().safety.guard_lateral_accel, pool_.get());
   } else {
     const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
     hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);
@@ -708,13 +740,16 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
 
 void Simulation::integrate() {
   const Params& P = model_->params();
-  for (size_t i = 0; i < state_.size(); ++i) {
+  // each vehicle (and its own trip) on the workers; the count joined afterwards
+  const size_t n = state_.size();
+  std::vector<std::uint8_t> stopped(n, 0);
+  pool_->for_each(n, [&](size_t i, int) {
     StepInfo info;
     const double phi0 = std::atan2(state_.y[i], state_.x[i]);
     const VehicleState s0{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]};
     const VehicleState s1 =
         step_exact(s0, {state_.F[i], state_.delta[i]}, P.vehicle.length, P.simulation.dt, &info);
-    audit_.stopped_in_step += info.stopped_in_step;
+    stopped[i] = info.stopped_in_step;
     const double moved = std::hypot(s1.x - s0.x, s1.y - s0.y);
     trips_[static_cast<size_t>(state_.trip[i])].distance += moved;
     if (state_.ref_offset[i] != 0.0) {
@@ -726,7 +761,8 @@ void Simulation::integrate() {
     state_.theta[i] = wrap_pi(s1.theta);
     state_.v[i] = s1.v;
     state_.progress[i] += wrap_pi(std::atan2(s1.y, s1.x) - phi0);
-  }
+  });
+  for (size_t i = 0; i < n; ++i) audit_.stopped_in_step += stopped[i];
   ++state_.step;
   state_.t = static_cast<double>(state_.step) * P.simulation.dt;
 }

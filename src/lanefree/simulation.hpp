@@ -2,6 +2,7 @@
 // compact mutable world state, advanced by a step that is a list of named stages.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <limits>
@@ -17,6 +18,7 @@
 #include "lanefree/density.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/orientation.hpp"
+#include "lanefree/parallel.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/safety.hpp"
 #include "lanefree/spatial_grid.hpp"
@@ -168,7 +170,12 @@ double release_speed(const WorldState& s, const Branch& b, Vec2 p, double latera
 
 class Simulation {
  public:
-  explicit Simulation(std::shared_ptr<const Model> model);
+  // `threads`: workers for the per-vehicle stages (1: all on the caller); the
+  // outputs are the same at every count
+  explicit Simulation(std::shared_ptr<const Model> model, int threads = 1);
+  int threads() const { return pool_->threads(); }
+  // a new count from the next step on (benchmarks time one run at several counts)
+  void set_threads(int threads) { pool_ = std::make_unique<WorkerPool>(std::max(1, threads)); }
 
   // Advance one step; `rows` receives the state of every vehicle at the start of
   // the step with the controls it then applied.
@@ -223,7 +230,15 @@ class Simulation {
   Audit audit_;
   std::vector<std::uint64_t> overlapping_;  // sorted pair keys overlapping at the last audit
   bool stopped_ = false;
-  std::vector<NeighborObs> scratch_neighbors_;
+  // what one worker senses for the vehicle it decides for (reused from step to step)
+  struct SenseScratch {
+    std::vector<int> near;
+    std::vector<NeighborObs> neighbors;
+    std::vector<MotionObs> obstacles;
+    std::vector<Body> bodies;
+  };
+  std::vector<SenseScratch> scratch_;  // one per worker
+  std::unique_ptr<WorkerPool> pool_;
   std::vector<int> index_of_;  // vehicle id -> index in state_ (-1: not on the network), per step
 
   // tests put a vehicle where the controllers would not take it (D39's missed exit)
