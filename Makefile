@@ -107,7 +107,8 @@ test-cpp:
 test-asan:
 	ctest --test-dir $(ASAN_DIR) --output-on-failure --no-tests=error -j$(CTEST_JOBS) -LE slow
 
-# halt_on_error: any data race fails the run (exit code 66)
+# halt_on_error: any data race fails the run (exit code 66); the TSan build's
+# lanefree_tests holds the threaded tests only (tests/parallel_test.cpp)
 test-tsan:
 	TSAN_OPTIONS="halt_on_error=1 exitcode=66" ./$(TSAN_DIR)/lanefree_tests --gtest_filter='$(TSAN_TESTS)'
 
