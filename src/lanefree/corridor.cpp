@@ -216,6 +216,16 @@ bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp) {
   return g.branch(branch).exit_width < cp.exit_arc_width;
 }
 
+namespace {
+// within `window` rad of the entry: not going round again after a missed exit
+// (D39), or on a lap planned on the entry branch, whose progress was taken back
+// by 2 pi there (D52)
+bool still_entering(double progress, bool lapping, bool planned_lap, double window) {
+  if (lapping && !planned_lap) return false;
+  return (planned_lap ? progress + kTwoPi : progress) < window;
+}
+}  // namespace
+
 bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lapping, bool planned_lap) const {
   const double R = g.outer_radius();
   const double r = norm(p);
@@ -223,9 +233,8 @@ bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lappi
     const Branch& bo = g.branch(origin);
     const Branch& bd = g.branch(destination);
     const double lo = bo.lateral(p);
-    const double since_entry = planned_lap ? progress + kTwoPi : progress;
-    if ((!lapping || planned_lap) && bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width &&
-        since_entry < 0.5 * kPi)
+    if (bo.along(p) > 0.0 && lo >= 0.0 && lo <= bo.entry_width &&
+        still_entering(progress, lapping, planned_lap, 0.5 * kPi))
       return true;
     const double ld = bd.lateral(p);
     return bd.along(p) > 0.0 && ld <= 0.0 && ld >= -bd.exit_width && progress > total - 0.5 * kPi;
@@ -305,8 +314,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   const Vec2 q_out = std::sqrt(R * R - bd.exit_width * bd.exit_width) * bd.a - bd.exit_width * bd.n;
 
   const double psi = front_progress;
-  const double since_entry = planned_lap ? psi + kTwoPi : psi;
-  const bool near_entry = zone == Zone::EntryBranch || ((!lapping || planned_lap) && since_entry < kEntryWindow);
+  const bool near_entry = zone == Zone::EntryBranch || still_entering(psi, lapping, planned_lap, kEntryWindow);
   const bool near_exit = zone == Zone::ExitBranch || psi > c.total - kEntryWindow;
 
   // right side: the road edge, united with the branch edge at each own mouth

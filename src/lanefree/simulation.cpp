@@ -378,7 +378,7 @@ void Simulation::audit_state() {
     state_.offroad[i] = m.geometry.body_offroad_depth(b);
     const Corridor& c = m.corridor(t.origin, t.destination);
     state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
-                                        t.planned_lap && t.missed_exits == 0);
+                                        t.on_planned_lap());
     wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
                wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
   });
@@ -531,7 +531,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    rho_sec[static_cast<size_t>(t.origin)],
                    state_.line_lifted[i] != 0,
                    motion[i],
-                   t.planned_lap && t.missed_exits == 0};
+                   t.on_planned_lap()};
     Decision d = decide(m, ego, {neighbors, obstacles, bodies});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
     const double F_cap = (vp.v_max - state_.v[i]) / dt;

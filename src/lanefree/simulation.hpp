@@ -50,6 +50,7 @@ struct Trip {
   // once more by plan, as after a missed exit but not counted as one (D52)
   bool planned_lap = false;
   bool lapping() const { return missed_exits > 0 || planned_lap; }  // going round again (D39)
+  bool on_planned_lap() const { return planned_lap && missed_exits == 0; }  // no exit missed since (D52)
 };
 
 // Hot, contiguous per-vehicle state of the vehicles now on the network
