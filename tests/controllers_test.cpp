@@ -332,6 +332,49 @@ TEST(Boundary, RoadCornerAheadOfTheFrontBoundsATurnTowardsIt) {
   EXPECT_LT(
       boundary_bounds(obs_of(VehicleState{0.0, 0.0, 0.0, 7.0}), far, BoundaryParams{}, off).lo,
       -1e8);
+  // D55: at 12 m/s the front covers 3.6 m in corner_ahead_time = 0.3 s, and the
+  // same corner bounds the turn already; with 0 s the window is D7's 2 m
+  EXPECT_NEAR(boundary_bounds(obs_of(VehicleState{0.0, 0.0, 0.0, 12.0}), far, BoundaryParams{}, off).lo,
+              -BoundaryParams{}.kappa * 0.3 / (vp.length + 2.5), 1e-12);
+  BoundaryParams d7;
+  d7.corner_ahead_time = 0.0;
+  EXPECT_LT(boundary_bounds(obs_of(VehicleState{0.0, 0.0, 0.0, 12.0}), far, d7, off).lo, -1e8);
+}
+
+TEST(Boundary, EntryCornerBesideTheBodyAllowsTheTurnWhoseSweptCircleClearsIt) {
+  // an entry mouth's corner beside the front, 1.1 m outside the right side: the
+  // first-order rate would hold a right turn to kappa g / l (a 25 m radius); a
+  // body turning about a centre that keeps the corner inside the circle its side
+  // sweeps never meets it, which allows 2 g / (l^2 + e^2 - side^2) (D53)
+  const VehicleParams vp = vehicle();
+  const BodyOffsets off = offsets();
+  const double side = 0.5 * vp.width + off.margin;
+  const double l = vp.length;
+  const double g = 1.1;
+  const double e = -(side + g);
+  const VehicleState at{0.0, 0.0, 0.0, 11.0};
+  BoundarySet first_order;
+  first_order.add_corner({{l, e}, true, false});
+  EXPECT_NEAR(boundary_bounds(obs_of(at), first_order, BoundaryParams{}, off).lo, -BoundaryParams{}.kappa * g / l,
+              1e-12);
+  BoundarySet swept;
+  swept.add_corner({{l, e}, true, true});
+  const double c_max = 2.0 * g / (l * l + e * e - side * side);
+  EXPECT_NEAR(boundary_bounds(obs_of(at), swept, BoundaryParams{}, off).lo, -c_max, 1e-12);
+  // at that curvature the corner is exactly on the circle the right side sweeps
+  const Vec2 centre{0.0, -1.0 / c_max};
+  EXPECT_NEAR(norm(Vec2{l, e} - centre), 1.0 / c_max - side, 1e-9);
+  // and the right side, sampled along a quarter turn about that centre, keeps outside that circle
+  for (int k = 0; k <= 90; ++k) {
+    const double a = deg2rad(k);
+    const Vec2 rear = centre + (1.0 / c_max) * Vec2{std::sin(a), std::cos(a)};
+    const Vec2 h{std::cos(-a), std::sin(-a)};
+    const Vec2 right = rear - side * perp(h);
+    for (int j = 0; j <= 20; ++j) {
+      const Vec2 q = right + (vp.length * j / 20.0) * h;
+      EXPECT_GE(norm(q - centre), 1.0 / c_max - side - 1e-9);
+    }
+  }
 }
 
 struct CircleCase {

@@ -29,9 +29,14 @@ const Roundabout& etoile() {
   static const Roundabout g(etoile_scenario().geometry);
   return g;
 }
-Corridor corridor(int o, int d) {
+// the body offsets of the model, with the planned turn radius (D52, D54)
+BodyOffsets model_offsets() {
   const Params& P = etoile_scenario().params;
-  return make_corridor(etoile(), o, d, P.corridor, body_offsets(etoile(), P.vehicle, P.boundary));
+  return body_offsets(etoile(), P.vehicle, P.boundary,
+                      planned_turn_radius(P.vehicle, P.corridor.loop_steer_share));
+}
+Corridor corridor(int o, int d) {
+  return make_corridor(etoile(), o, d, etoile_scenario().params.corridor, model_offsets());
 }
 
 Vec2 polar_pt(double r, double phi_deg) { return r * unit(deg2rad(phi_deg)); }
@@ -58,6 +63,9 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
       OdKind want = OdKind::Invisible;
       if (k == 1) want = OdKind::NextBranch;
       if (k == 2 || k == 3) want = OdKind::Visible;
+      // D54: a chord two branches away that no entry position lets the front turn
+      // onto at the planned radius is a short OD (the six of the narrow entries)
+      if (k == 2 && g.branch(o).entry_width < 8.0) want = OdKind::NextBranch;
       EXPECT_EQ(c.kind, want) << to_string(c.kind);
       // total: counter-clockwise angle between the axes, (0, 2pi]
       if (k == 0) {
@@ -101,6 +109,41 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
   EXPECT_NEAR(corridor(0, 3).chord_nrm.x, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 3).chord_nrm.y, std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(corridor(0, 6).phi_b, deg2rad(30.0), 1e-12);
+}
+
+TEST(CorridorKinds, AChordTheFrontCannotTurnOntoFromTheEntryIsAShortOd) {
+  // D54: at the mouth the front of a vehicle at lateral lat is lat sin(T/2) from the
+  // chord of an OD spanning T, and its turn of 90 deg - T/2 onto the chord at the
+  // planned radius rho = L / tan(0.7 delta_max) takes rho (1 - sin(T/2)) of that
+  const Roundabout& g = etoile();
+  const BodyOffsets o = model_offsets();
+  const VehicleParams& vp = etoile_scenario().params.vehicle;
+  EXPECT_NEAR(o.turn_radius, vp.length / std::tan(0.7 * deg2rad(vp.delta_max_deg)), 1e-12);
+  EXPECT_NEAR(o.turn_radius, 6.0, 0.05);
+  auto needed = [&](const Corridor& c) {
+    const double hs = std::sin(0.5 * c.total);
+    return (o.turn_radius * (1.0 - hs) + o.margin) / hs;
+  };
+  // Champs-Elysees (13.92 m entry) to Hoche, 57 deg: visible, from that lateral on
+  const Corridor wide = corridor(0, 2);
+  EXPECT_EQ(wide.kind, OdKind::Visible);
+  EXPECT_NEAR(wide.entry_lateral_min, needed(wide), 1e-12);
+  EXPECT_GT(wide.entry_lateral_min, 2.0 / std::tan(0.5 * wide.total));  // more than D12 asks
+  // three branches away (90 deg) D12's clearance still decides
+  const Corridor far = corridor(0, 3);
+  EXPECT_EQ(far.kind, OdKind::Visible);
+  EXPECT_NEAR(far.entry_lateral_min, std::max(2.0, needed(far)), 1e-12);
+  // from Friedland's 6.60 m entry half no lateral position leaves the room: a short OD
+  const Corridor narrow = corridor(1, 3);
+  ASSERT_NEAR(g.branch(1).entry_width, 6.60, 1e-9);
+  EXPECT_GT(needed(narrow), release_lateral_limits(g.branch(1), o, OdKind::Visible).hi);
+  EXPECT_EQ(narrow.kind, OdKind::NextBranch);
+  // switched off: the paper's kind, with D12's clearance
+  CorridorParams cp = etoile_scenario().params.corridor;
+  cp.chord_turn_room = false;
+  const Corridor paper = make_corridor(g, 1, 3, cp, o);
+  EXPECT_EQ(paper.kind, OdKind::Visible);
+  EXPECT_NEAR(paper.entry_lateral_min, 2.0 / std::tan(0.5 * paper.total), 1e-12);
 }
 
 // ---------------------------------------------------------------------------
@@ -311,9 +354,14 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
       // loop, D37, D47), invisible on the island
       if (c.kind == OdKind::NextBranch) {
         EXPECT_NEAR(norm(pl[1]), c.arc_radius, 1e-9);
-        EXPECT_TRUE(c.loops);
-        EXPECT_GT(c.arc_radius, 60.0);
         EXPECT_LE(c.arc_radius, 65.0);  // 65 where the loop stays more than 3 m outside it
+        if ((d - o + 12) % 12 == 1) {
+          EXPECT_TRUE(c.loops);
+          EXPECT_GT(c.arc_radius, 60.0);
+        } else {
+          // D54: a short OD two branches away; its loop, where it has one, is deeper
+          EXPECT_GT(c.arc_radius, model_offsets().inner_radius);
+        }
       }
       if (c.kind == OdKind::Invisible) {
         EXPECT_NEAR(norm(pl[1]), kRin, 1e-9);
@@ -488,21 +536,26 @@ TEST(CorridorBoundarySet, EntryBranchZone) {
   EXPECT_NEAR(norm(set.corners[0].q), kRout, 1e-9);
 
   // visible ODs raise the entry median to mouth_clearance / tan(total / 2) (the
-  // chord then leaves mouth_clearance = 2 m along the axis at that lateral): 0 -> 3,
-  // total 90 deg: 2 / tan(45 deg) = 2 m; 0 -> 2, total 57.1 deg: 2 / tan(28.55 deg)
-  // = 3.67589 m
-  const Corridor c3 = corridor(0, 3);
+  // chord then leaves mouth_clearance = 2 m along the axis at that lateral, D12):
+  // 0 -> 3, total 90 deg: 2 / tan(45 deg) = 2 m; 0 -> 2, total 57.1 deg:
+  // 2 / tan(28.55 deg) = 3.67589 m; or to where the front can turn onto the chord
+  // at the planned radius, if further (D54): 2.626 m and 6.762 m
+  CorridorParams d12 = etoile_scenario().params.corridor;
+  d12.chord_turn_room = false;
+  const Corridor c3 = make_corridor(g, 0, 3, d12, model_offsets());
   EXPECT_NEAR(c3.entry_lateral_min, 2.0, 1e-12);
   const BoundarySet s3 = boundary_set(g, c3, Zone::EntryBranch, 0.02, o);
   ASSERT_GE(s3.group_count, 2);
   EXPECT_NEAR(s3.groups[1].member[0].clearance({100.0, 5.0}), 5.0 - 2.0, 1e-9);
-  const Corridor c2 = corridor(0, 2);
+  const Corridor c2 = make_corridor(g, 0, 2, d12, model_offsets());
   EXPECT_NEAR(c2.entry_lateral_min, 3.67589, 1e-5);
   // at that lateral the chord is mouth_clearance inside the outer circle along the axis
   const double lat = c2.entry_lateral_min;
   const double chord_x = (kRout * std::cos(0.5 * c2.total) - lat * std::sin(0.5 * c2.total)) /
                          std::cos(0.5 * c2.total);
   EXPECT_NEAR(kRout - chord_x, 2.0, 1e-9);
+  EXPECT_NEAR(corridor(0, 3).entry_lateral_min, 2.626, 1e-3);
+  EXPECT_NEAR(corridor(0, 2).entry_lateral_min, 6.762, 1e-3);
   EXPECT_DOUBLE_EQ(corridor(0, 6).entry_lateral_min, 0.0);
   EXPECT_DOUBLE_EQ(corridor(0, 1).entry_lateral_min, 0.0);
 }

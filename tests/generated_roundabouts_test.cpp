@@ -92,8 +92,9 @@ std::string describe(std::uint64_t seed) {
 //
 // The bar (every count zero, soft ones included) is the acceptance target; it does
 // not hold yet on every roundabout (docs/results.md). This test is a ratchet: no
-// roundabout may fail more lone trips than measured on 2026-12-17 with the entry
-// apron and planned laps (decisions.md D51, D52; per seed below),
+// roundabout may fail more lone trips than measured on 2026-12-17 with the swept
+// entry corner, the chord's turn room and the corner look-ahead (decisions.md
+// D53-D55; per seed below),
 // and with LANEFREE_FULL_BAR=1 in the environment (`make verify-lone`) it asserts
 // the bar itself. The report of every failing trip is printed either way.
 struct Limit {
@@ -101,9 +102,9 @@ struct Limit {
   int all;   // trips failing the bar, hard or soft
 };
 constexpr std::array<Limit, 30> kMeasured = {{
-    {0, 0}, {0, 3}, {0, 0}, {0, 0}, {0, 7}, {0, 7}, {0, 0}, {0, 0}, {0, 0}, {0, 2},
-    {0, 2}, {0, 20}, {0, 12}, {0, 4}, {0, 24}, {0, 5}, {0, 0}, {0, 8}, {0, 2}, {0, 0},
-    {0, 0}, {0, 14}, {0, 0}, {0, 0}, {1, 19}, {0, 0}, {0, 18}, {0, 5}, {0, 0}, {0, 14},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 3}, {0, 4}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
+    {0, 0}, {0, 2}, {0, 0}, {0, 1}, {0, 5}, {0, 0}, {0, 0}, {0, 4}, {0, 2}, {0, 0},
+    {0, 0}, {0, 2}, {0, 0}, {0, 0}, {0, 4}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
 }};
 
 bool full_bar() {

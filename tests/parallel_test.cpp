@@ -99,7 +99,7 @@ TEST(Threads, EveryOutputFileIsTheSameAt1And2And4Threads) {
   // a short rush hour: busy enough for the braking-path guard to act
   const ScenarioDef sc = load_scenario(
       std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile-rush.toml",
-      {"demand.generate.total=90", "demand.generate.duration=120", "demand.generate.profile=[1, 1]",
+      {"demand.generate.total=90", "demand.generate.duration=100", "demand.generate.profile=[1, 1]",
        "demand.generate.drain_limit=30"});
   TempDir tmp("lanefree-threads");
   std::map<std::string, std::string> first;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "lanefree/geometry.hpp"
 
@@ -262,6 +263,26 @@ bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
 
 }  // namespace
 
+namespace {
+
+// D7: a road corner bounds the turn from beside the rear axle to kCornerAhead
+// ahead of the front (measured at 6-7 m/s, about three steps of travel); D55:
+// or to the distance the front covers in boundary.corner_ahead_time, if longer
+constexpr double kCornerAhead = 2.0;  // m
+
+// D53: a body turning at constant curvature c about a centre 1/|c| to one side
+// sweeps with that side the region outside the circle of radius 1/|c| - side
+// about the centre; a corner at (l, e) in the rear-axle frame, clearance g from
+// the side, stays clear of it for good when it lies inside that circle:
+// l^2 + (1/|c| - |e|)^2 <= (1/|c| - side)^2, i.e. |c| <= 2 g / (l^2 + e^2 - side^2)
+double swept_corner_curvature(double l, double e, double side, double g) {
+  if (g <= 0.0) return 0.0;
+  const double den = l * l + e * e - side * side;
+  return den > 0.0 ? 2.0 * g / den : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
 CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const BoundaryParams& bp,
                                 const BodyOffsets& off) {
   const double sigma = off.length;
@@ -305,15 +326,19 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     const double l = dot(rel, h);
     const double e = dot(rel, hn);
     const double side = 0.5 * off.width + off.margin;
-    if (l <= 1e-3 || l > sigma + 2.0) continue;
+    if (l <= 1e-3 || l > sigma + std::max(kCornerAhead, bp.corner_ahead_time * ego.v)) continue;
+    // dg/dl = l c >= -kappa g bounds the turn towards the corner, or the swept
+    // circle's bound where that is wider (D53)
+    const bool swept = cc.swept && bp.swept_entry_corner;
+    auto c_max = [&](double g) { return std::max(bp.kappa * g / l, swept ? swept_corner_curvature(l, e, side, g) : 0.0); };
     if (cc.right_side) {
       if (e >= 0.0 || e < -(side + 3.0)) continue;
       const double g = -side - e;  // >= 0 while the corner is clear of the right side
-      tighten_lo(lo_h, -bp.kappa * g / l, g);  // dg/dl = l c >= -kappa g
+      tighten_lo(lo_h, -c_max(g), g);
     } else {
       if (e <= 0.0 || e > side + 3.0) continue;
       const double g = e - side;
-      tighten_hi(hi_h, bp.kappa * g / l, g);
+      tighten_hi(hi_h, c_max(g), g);
     }
   }
   CurvatureBounds out;

@@ -135,14 +135,20 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.loops = true;
     c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
   };
+  // the chord leaves lat * tan(total/2) of room along the axis at the mouth for a
+  // vehicle at lateral lat (D12). D54: the front, which the boundary controllers
+  // bound (D7), is lat sin(total/2) from the chord there, and its turn of
+  // pi/2 - total/2 onto the chord at radius rho takes rho (1 - sin(total/2)) of it
+  const double half_sin = std::sin(0.5 * c.total);
+  const double turn_lateral = (off.turn_radius * (1.0 - half_sin) + off.margin) / half_sin;
+  const double lateral_min =
+      std::max(cp.mouth_clearance / std::tan(0.5 * c.total), cp.chord_turn_room && off.turn_radius > 0.0 ? turn_lateral : 0.0);
   if (is_next_branch(g, origin, destination)) {
     short_od();
-  } else if (chord_clear && cp.mouth_clearance / std::tan(0.5 * c.total) <=
-                                 release_lateral_limits(bo, off, OdKind::Visible).hi) {
+  } else if (chord_clear && lateral_min <= release_lateral_limits(bo, off, OdKind::Visible).hi) {
     c.kind = OdKind::Visible;
     c.chord_nrm = unit(bo.angle + 0.5 * c.total);
-    // the chord leaves lat * tan(total/2) of room at the mouth for a vehicle at lateral lat
-    c.entry_lateral_min = cp.mouth_clearance / std::tan(0.5 * c.total);
+    c.entry_lateral_min = lateral_min;
   } else if (chord_clear) {
     // D47: the chord clears the island but leaves no room at the entry mouth for
     // any lateral position of the entry half: a short OD, as a next-branch one
@@ -277,8 +283,14 @@ std::vector<Vec2> Corridor::inner_polyline(const Roundabout& g, int samples_per_
   return out;
 }
 
-BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp) {
+double planned_turn_radius(const VehicleParams& vp, double share) {
+  if (share <= 0.0) return 0.0;
+  return vp.length / std::tan(share * deg2rad(vp.delta_max_deg));
+}
+
+BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp, double turn_radius) {
   BodyOffsets o;
+  o.turn_radius = turn_radius;
   o.margin = bp.margin;
   o.width = vp.width;
   o.length = vp.length;
@@ -338,7 +350,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   } else {
     set.add(single(outer, true));
   }
-  if (near_entry && zone != Zone::ExitBranch) set.add_corner({q_in, true});
+  if (near_entry && zone != Zone::ExitBranch) set.add_corner({q_in, true, true});
   if (near_exit && zone != Zone::EntryBranch) set.add_corner({q_out, true});
 
   // left side: the medians at the mouths (body offset), then the OD's inner

@@ -50,6 +50,9 @@ ConstraintGroup single(Constraint c, bool hard);
 struct CornerConstraint {
   Vec2 q;
   bool right_side = true;  // obstacle expected on the vehicle's right
+  // D53: bounded by the circle the body side sweeps at the present curvature
+  // (entry mouths), not only by the first-order approach rate
+  bool swept = false;
 };
 
 // Everything the boundary controllers of one vehicle see this step.
@@ -74,6 +77,9 @@ struct BodyOffsets {
   double margin = 0.0;
   double width = 0.0;
   double length = 0.0;
+  // m, the tightest turn a planned path asks of the vehicle, L / tan(share delta_max)
+  // with share = corridor.loop_steer_share (D52, D54); 0: no such limit
+  double turn_radius = 0.0;
 };
 // Where a vehicle is, as far as the corridor is concerned.
 enum class Zone { EntryBranch, Ring, ExitBranch };
@@ -148,7 +154,9 @@ Vec2 loop_mouth_point(const Roundabout& g, int branch, Vec2 from, const BodyOffs
 // does the exit of `branch` take an exit arc (narrower than cp.exit_arc_width)?
 bool has_exit_arc(const Roundabout& g, int branch, const CorridorParams& cp);
 
-BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp);
+BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const BoundaryParams& bp, double turn_radius = 0.0);
+// L / tan(share delta_max), the rear axle's radius at that steering angle (8); 0 when share <= 0
+double planned_turn_radius(const VehicleParams& vp, double share);
 // offset radius the front point must keep from a circle of radius r that the body must stay outside
 double outside_circle_front_radius(double r, const BodyOffsets& o);
 

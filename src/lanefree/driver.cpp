@@ -147,15 +147,12 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
 }
 
 bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p) {
-  const double share = m.params().corridor.loop_steer_share;
-  if (share <= 0.0) return false;
+  const double tightest = m.offsets.turn_radius;
+  if (tightest <= 0.0) return false;
   const std::optional<ExitApproach> loop = exit_loop_of(m, origin, destination, false);
   if (!loop) return false;
   const ExitLoopSample ls = exit_loop_sample(loop_start(m.geometry, origin, p), *loop);
   if (!ls.valid) return false;
-  // the rear axle's radius at steering angle delta is L / tan(delta) (8)
-  const VehicleParams& vp = m.params().vehicle;
-  const double tightest = vp.length / std::tan(share * deg2rad(vp.delta_max_deg));
   return ls.radius < tightest;
 }
 

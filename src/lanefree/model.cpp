@@ -19,7 +19,8 @@ const char* to_string(Phase p) {
 Model::Model(const ScenarioDef& def)
     : scenario(def),
       geometry(def.geometry),
-      offsets(body_offsets(geometry, def.params.vehicle, def.params.boundary)) {
+      offsets(body_offsets(geometry, def.params.vehicle, def.params.boundary,
+                           planned_turn_radius(def.params.vehicle, def.params.corridor.loop_steer_share))) {
   const Params& P = def.params;
   const int n = geometry.branch_count();
   corridors.reserve(static_cast<size_t>(n * n));

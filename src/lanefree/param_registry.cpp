@@ -72,6 +72,8 @@ constexpr std::array kRegistry = {
   ParamInfo{"boundary.kappa", "1/m", R::Positive, 0, 0, "< 1/vehicle.length", "approach rate of the body front to a boundary per metre driven (D6)", ""},
   ParamInfo{"boundary.margin", "m", R::NonNegative, 0, 0, "", "extra clearance between body and boundary", ""},
   ParamInfo{"boundary.crossed_blend", "m", R::NonNegative, 0, 0, "", "two crossed corridor bounds blend by exp(-clearance / this); 0: the nearer wins (D46)", ""},
+  ParamInfo{"boundary.swept_entry_corner", "", R::None, 0, 0, "", "an entry mouth's corner bounds a turn by the circle the body side sweeps at that curvature, where wider than the first-order rate (D53)", ""},
+  ParamInfo{"boundary.corner_ahead_time", "s", R::NonNegative, 0, 0, "", "a road corner bounds the turn from 2 m, or the distance covered in this time if longer, ahead of the front (D55); 0: 2 m", ""},
   // [corridor]
   ParamInfo{"corridor.phi_b_deg", "deg", R::None, 0, 0, "(0, acos(inner_radius/outer_radius))", "approach line of invisible ODs (Fig. 5b)", "min(30, 0.8 acos(inner_radius / outer_radius))"},
   ParamInfo{"corridor.alpha_min", "", R::Closed, 0, 1, "<= corridor.alpha_max", "lower end of the per-vehicle weight alpha of (27)", ""},
@@ -83,6 +85,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"corridor.exit_arc_accel", "m/s^2", R::Positive, 0, 0, "", "desired speed on the exit arc at most sqrt(a rho), rising by 2 a per metre from the mouth", ""},
   ParamInfo{"corridor.next_branch_loop", "", R::None, 0, 0, "", "next-branch ODs to an exit arc loop in to reach it along its axis (D37)", ""},
   ParamInfo{"corridor.entry_apron", "", R::None, 0, 0, "", "near the mouth of an exit narrower than a leaver's front-corner reach, entering bodies keep clear of it by a tapered apron (D51)", ""},
+  ParamInfo{"corridor.chord_turn_room", "", R::None, 0, 0, "", "a visible OD keeps its chord only for entry positions from which the front can turn onto it at the planned turn radius, else it is a short OD (D54)", ""},
   ParamInfo{"corridor.loop_steer_share", "", R::Closed, 0, 1, "", "a next-branch loop is driven only where it needs at most this share of the steering lock, else one lap more (D52); 0: off", ""},
   // [density]
   ParamInfo{"density.L", "m", R::Positive, 0, 0, "", "length of the Appendix C density rectangle", ""},

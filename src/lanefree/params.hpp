@@ -115,6 +115,13 @@ struct BoundaryParams {
   // crossed_blend), so the nearer boundary wins by far only when it is nearer by
   // more than a few of these; 0 (default) gives the nearer one alone (decisions.md D46)
   double crossed_blend = 0.0;
+  // the corner of an entry mouth bounds a turn by the circle the body side sweeps
+  // at the present curvature where that is wider than the first-order rate
+  // (decisions.md D53); false: the first-order rate alone
+  bool swept_entry_corner = true;
+  // s: a road corner bounds the turn from 2 m, or the distance the front covers in
+  // this time if longer, ahead of the front (decisions.md D7, D55); 0: 2 m
+  double corner_ahead_time = 0.3;
 };
 
 // [corridor]
@@ -142,6 +149,10 @@ struct CorridorParams {
   // is narrower than a leaver's front-corner reach, by a clearance that tapers from
   // the mouth to 4 body lengths out (decisions.md D51); false: the median alone
   bool entry_apron = true;
+  // a visible OD's chord is kept only for entering lateral positions from which the
+  // front can turn onto it at the planned turn radius (loop_steer_share), else the
+  // OD is a short one (decisions.md D54); false: D12's mouth clearance alone
+  bool chord_turn_room = true;
   // a next-branch loop is driven only where its radius needs at most this share of
   // the steering lock, the rest being the controller's authority to correct; a
   // vehicle whose loop would be tighter goes round once more instead (decisions.md

@@ -122,6 +122,8 @@ void boundary_fields(P& p, F& f) {
   f("kappa", p.kappa);
   f("margin", p.margin);
   f("crossed_blend", p.crossed_blend);
+  f("swept_entry_corner", p.swept_entry_corner);
+  f("corner_ahead_time", p.corner_ahead_time);
 }
 
 template <class P, class F>
@@ -136,6 +138,7 @@ void corridor_fields(P& p, F& f) {
   f("exit_arc_accel", p.exit_arc_accel);
   f("next_branch_loop", p.next_branch_loop);
   f("entry_apron", p.entry_apron);
+  f("chord_turn_room", p.chord_turn_room);
   f("loop_steer_share", p.loop_steer_share);
 }
 
