@@ -270,7 +270,7 @@ TEST_F(Cli, ParamsListsTheRegistry) {
   EXPECT_EQ(j[0]["key"], "vehicle.length");
   r = run(dir_.path(), {"params", "--markdown"});
   EXPECT_EQ(r.rc, 0) << r.err;
-  EXPECT_EQ(r.out.rfind("| key | unit | range | default | meaning |", 0), 0U) << r.out;
+  EXPECT_EQ(r.out.rfind("| key | unit | range | default | paper | meaning |", 0), 0U) << r.out;
   r = run(dir_.path(), {"params", "--json", "--markdown"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_EQ(count_lines(r.err), 1) << r.err;

@@ -799,6 +799,26 @@ double lone_circular_tan_delta(double r, double s, double s_d, double v, double 
   return sigma * u / v;
 }
 
+TEST(CircularNlfc, TheYawRateCapStopsACorrectionAtTheDesiredDeviationWithinAStep) {
+  // D9: at 1 m/s with e = -0.2 rad the feedback yaw rate of (13) would turn the
+  // heading past s_d within one step; capped it turns by e in one step, uncapped more
+  CircularNlfcParams p;
+  p.desired_rate_feedforward = false;
+  const VehicleParams vp = vehicle();
+  const double r = 65.0;
+  const double v = 1.0;
+  const double dt = 0.1;
+  const EgoObs ego = on_ring(r, 0.3, -0.2, v);
+  const double u_ff = v * std::cos(-0.2) / r;  // the circular-motion feed-forward
+  const NlfcOutput capped = circular_nlfc(ego, 0.0, 0.0, kVStar, kOmegaStar, {}, p, p.rotating, vp, dt);
+  p.yaw_rate_cap = false;
+  const NlfcOutput free = circular_nlfc(ego, 0.0, 0.0, kVStar, kOmegaStar, {}, p, p.rotating, vp, dt);
+  const double u_capped = v * capped.tan_delta / vp.length - u_ff;
+  const double u_free = v * free.tan_delta / vp.length - u_ff;
+  EXPECT_NEAR(u_capped * dt, 0.2, 1e-9);
+  EXPECT_GT(u_free * dt, 0.2 + 1e-3);
+}
+
 TEST(CircularNlfc, CircularMotionAtDesiredSpeed) {
   const CircularNlfcParams p;
   const VehicleParams vp = vehicle();

@@ -236,15 +236,22 @@ TEST(SafetyRingCross, ParallelSpiralsAndCrossingsBehindOrFarAheadDoNotCount) {
               1e-6);
 }
 
+// dense seed 4, t = 49 s (D34): a vehicle circling at 67.6 m and one cutting 28
+// degrees inward across it from 78.3 m
+struct CuttingInward {
+  MotionObs ego = circular_obs(1, 67.6 - 4.2, deg2rad(29.8), 8.0);
+  MotionObs cut =
+      straight_obs(2, 78.3 * unit(deg2rad(38.9)), deg2rad(38.9) + 0.5 * kPi + deg2rad(28.0), 8.0);
+  CuttingInward() { ego.on_ring = cut.on_ring = true; }
+};
+
 TEST(SafetyLimit, RingVehicleCuttingInwardIsACrossingForTheLaterOne) {
   // the case of the test above through safety_limit: the circling vehicle (ego)
   // would reach the spiral's crossing later and yields; the straight line had
   // found no crossing at all
-  MotionObs ego = circular_obs(1, 67.6 - 4.2, deg2rad(29.8), 8.0);
-  ego.on_ring = true;
-  MotionObs cut =
-      straight_obs(2, 78.3 * unit(deg2rad(38.9)), deg2rad(38.9) + 0.5 * kPi + deg2rad(28.0), 8.0);
-  cut.on_ring = true;
+  const CuttingInward c;
+  const MotionObs& ego = c.ego;
+  const MotionObs& cut = c.cut;
   const SafetyResult r = limit(ego, {cut}, true);
   EXPECT_EQ(r.kind, ConflictKind::CrossPoint);
   EXPECT_EQ(r.obstacle, 2);
@@ -535,6 +542,61 @@ TEST(SafetyLimit, RotatingVehicleYieldsToEnteringWithEnteringPriority) {
   EXPECT_EQ(rr.obstacle, 1);
   EXPECT_NEAR(rr.D_o, norm(c.point() - c.rotating.front), 1e-9);
   EXPECT_LT(rr.F_s, 1e8);
+}
+
+// the switches of the extensions in the safety law (decisions.md D64): each off
+// gives the printed rule back
+SafetyResult limit_with(const MotionObs& ego, const std::vector<MotionObs>& obs, bool ring,
+                        const SafetyParams& sp) {
+  return safety_limit(ego, obs, sp, VehicleParams{}, ring, kOuter, true);
+}
+
+TEST(SafetySwitches, WithoutCrossingPriorityEveryCrossPointAheadBindsBoth) {
+  // D16 off: the rotating vehicle brakes for the entering one too, as printed
+  const Crossing c;
+  SafetyParams sp;
+  ASSERT_EQ(limit_with(c.rotating, {c.entering}, true, sp).kind, ConflictKind::None);
+  sp.crossing_priority = false;
+  const SafetyResult r = limit_with(c.rotating, {c.entering}, true, sp);
+  EXPECT_EQ(r.kind, ConflictKind::CrossPoint);
+  EXPECT_EQ(r.obstacle, 1);
+  EXPECT_EQ(limit_with(c.entering, {c.rotating}, false, sp).kind, ConflictKind::CrossPoint);
+}
+
+TEST(SafetySwitches, WithoutTheBrakingCurve38AloneBrakes) {
+  // D15 off: the entering vehicle 10 m/s towards a crossing brakes by (38) alone,
+  // K1 (D_o - D_s) - K2 v, here above the stopping curve -v^2 / (2 (D_o - D_s))
+  const Crossing c;
+  SafetyParams sp;
+  const SafetyResult with = limit_with(c.entering, {c.rotating}, false, sp);
+  sp.braking_curve = false;
+  const SafetyResult without = limit_with(c.entering, {c.rotating}, false, sp);
+  ASSERT_EQ(without.kind, ConflictKind::CrossPoint);
+  EXPECT_NEAR(without.F_s, sp.K1 * (without.D_o - sp.D_s) - sp.K2 * 10.0, 1e-9);
+  EXPECT_NEAR(with.F_s, -100.0 / (2.0 * (with.D_o - sp.D_s)), 1e-9);
+  EXPECT_GT(without.F_s, with.F_s);
+}
+
+TEST(SafetySwitches, WithoutTheGiveWayHoldArrivalTimesDecideAtEveryStep) {
+  // D34's hold off: a gave way to b in the last step but now arrives first, and goes
+  MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 20.0);
+  MotionObs b = straight_obs(2, {20.0, -15.0}, 0.5 * kPi, 10.0);
+  a.yields_to = 2;
+  SafetyParams sp;
+  ASSERT_EQ(limit_with(a, {b}, true, sp).kind, ConflictKind::CrossPoint);
+  sp.give_way_hold = false;
+  EXPECT_EQ(limit_with(a, {b}, true, sp).kind, ConflictKind::None);
+  EXPECT_EQ(limit_with(b, {a}, true, sp).kind, ConflictKind::CrossPoint);
+}
+
+TEST(SafetySwitches, WithoutSpiralsTheRingCrossingOfTheCuttingVehicleIsMissed) {
+  // D34's spirals off: the case of RingVehicleCuttingInwardIsACrossingForTheLaterOne,
+  // where the printed straight line never comes within the circling vehicle's radius
+  const CuttingInward c;
+  SafetyParams sp;
+  ASSERT_EQ(limit_with(c.ego, {c.cut}, true, sp).kind, ConflictKind::CrossPoint);
+  sp.ring_spirals = false;
+  EXPECT_NE(limit_with(c.ego, {c.cut}, true, sp).kind, ConflictKind::CrossPoint);
 }
 
 TEST(SafetyLimit, BetweenTwoRotatingVehiclesTheLaterOneYields) {

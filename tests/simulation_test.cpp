@@ -330,6 +330,31 @@ class SimulationProbe {
 
 namespace {
 
+TEST(SimulationPhases, TheHandBackIsSwitchedByLeaverHandBack) {
+  // D38: a lone 0 -> 6 leaver put back on the ring (rear axle 80 m from the
+  // centre, heading inward) is handed back to the ring-exiting phase at the next
+  // step; with corridor.leaver_hand_back = false it keeps the exit-branch phase
+  for (bool hand_back : {true, false}) {
+    SCOPED_TRACE(hand_back ? "hand-back on" : "hand-back off");
+    ScenarioDef sc = etoile();
+    sc.params.release.random_lateral = false;
+    sc.params.corridor.leaver_hand_back = hand_back;
+    sc.demand.vehicles = {demand(0.0, 0, 6)};
+    Simulation sim(std::make_shared<const Model>(sc));
+    std::vector<Row> rows;
+    WorldState& s = SimulationProbe::state(sim);
+    while (!sim.finished() && (s.size() == 0 || s.phase[0] != Phase::ExitBranch)) sim.step(rows);
+    ASSERT_EQ(s.size(), 1U);
+    const double phi = std::atan2(s.y[0], s.x[0]);
+    s.x[0] = 80.0 * std::cos(phi);
+    s.y[0] = 80.0 * std::sin(phi);
+    s.theta[0] = phi + kPi;
+    sim.step(rows);
+    ASSERT_EQ(s.size(), 1U);
+    EXPECT_EQ(s.phase[0], hand_back ? Phase::RingExiting : Phase::ExitBranch);
+  }
+}
+
 TEST(SimulationMissedExit, PastTheAxisOfItsDestinationIsMissed) {
   const ScenarioDef sc = etoile();
   const Model m(sc);
@@ -349,19 +374,30 @@ TEST(SimulationMissedExit, PastTheAxisOfItsDestinationIsMissed) {
   EXPECT_FALSE(c.contains(g, on_entry, 0.05, true));
 }
 
-TEST(SimulationMissedExit, AVehiclePastItsExitGoesRoundAgainAndLeavesThere) {
-  // D39: a lone Champs-Elysees -> Grande-Armee vehicle (0 -> 6) is moved 45 degrees
-  // on round the centre when its rear axle is 30-40 degrees before its exit axis:
-  // it is then past its exit, goes round once more and leaves by Grande-Armee
-  ScenarioDef sc = etoile();
+// a lone Champs-Elysees -> Grande-Armee vehicle (0 -> 6) moved 45 degrees on round
+// the centre when its rear axle is 30-40 degrees before its exit axis: past its
+// exit. Runs to the end; the lowest radius of its missed-exit lap in min_r
+struct MovedPastItsExit {
+  ScenarioDef sc;
+  Trip trip;
+  Audit audit;
+  bool moved = false;
+  double min_r = 1e9;
+};
+MovedPastItsExit move_past_its_exit(bool missed_exit_lap) {
+  MovedPastItsExit out;
+  ScenarioDef& sc = out.sc;
+  sc = etoile();
   sc.params.release.random_lateral = false;
+  sc.params.corridor.missed_exit_lap = missed_exit_lap;
+  sc.params.simulation.duration = 200.0;
   sc.demand.vehicles = {demand(0.0, 0, 6)};
   Simulation sim(std::make_shared<const Model>(sc));
   const Corridor& c = sim.model().corridor(0, 6);
   std::vector<Row> rows;
-  bool moved = false;
-  double min_r = 1e9;
-  while (!sim.finished()) {
+  bool& moved = out.moved;
+  double& min_r = out.min_r;
+  while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
     sim.step(rows);
     WorldState& s = SimulationProbe::state(sim);
     if (s.size() == 0) continue;
@@ -379,9 +415,19 @@ TEST(SimulationMissedExit, AVehiclePastItsExitGoesRoundAgainAndLeavesThere) {
     moved = true;
   }
   sim.finalize();
-  ASSERT_TRUE(moved);
-  const Trip& t = sim.trips()[0];
-  const Audit& a = sim.audit();
+  out.trip = sim.trips()[0];
+  out.audit = sim.audit();
+  return out;
+}
+
+TEST(SimulationMissedExit, AVehiclePastItsExitGoesRoundAgainAndLeavesThere) {
+  // D39: it goes round once more and leaves by Grande-Armee
+  const MovedPastItsExit run = move_past_its_exit(true);
+  const ScenarioDef& sc = run.sc;
+  const double min_r = run.min_r;
+  ASSERT_TRUE(run.moved);
+  const Trip& t = run.trip;
+  const Audit& a = run.audit;
   std::printf("missed exit: out by %d at %.1f s after %.1f m, closest to the centre %.1f m\n",
               t.exit_branch, t.exit_time, t.distance, min_r);
   EXPECT_EQ(t.missed_exits, 1);
@@ -394,6 +440,15 @@ TEST(SimulationMissedExit, AVehiclePastItsExitGoesRoundAgainAndLeavesThere) {
   // round again: more than a lap of the island, and inside the ring all the way
   EXPECT_GT(t.distance, 2.0 * kPi * sc.geometry.inner_radius);
   EXPECT_GT(min_r, sc.geometry.inner_radius);
+}
+
+TEST(SimulationMissedExit, WithoutTheLapAMissedExitIsNotCountedOrDrivenAgain) {
+  // corridor.missed_exit_lap = false (D39 off): no lap is taken and none counted
+  const MovedPastItsExit run = move_past_its_exit(false);
+  ASSERT_TRUE(run.moved);
+  EXPECT_EQ(run.trip.missed_exits, 0);
+  EXPECT_EQ(run.audit.missed_exits, 0);
+  EXPECT_FALSE(run.trip.lapping());
 }
 
 TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {

@@ -176,6 +176,21 @@ int run_generate(const GenerateArgs& a) {
   return 0;
 }
 
+// --profile NAME as the override method="NAME"; false (after one line on stderr)
+// for an unknown name
+bool add_profile(const std::string& profile, std::vector<std::string>& sets) {
+  if (profile.empty()) return true;
+  const auto names = lanefree::method_names();
+  if (std::find(names.begin(), names.end(), profile) == names.end()) {
+    std::string known;
+    for (std::string_view n : names) known += fmt::format("{}{}", known.empty() ? "" : " or ", n);
+    std::cerr << fmt::format("error: --profile: expected {}, got {}\n", known, profile);
+    return false;
+  }
+  sets.push_back(fmt::format("method=\"{}\"", profile));
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -199,6 +214,9 @@ int main(int argc, char** argv) {
   run->add_option("--out", out_dir, "run directory (default runs/<scenario name>)");
   run->add_option("--seed", seed, "override simulation.seed");
   run->add_option("--set", sets, "override a parameter: dotted.key=value (repeatable)")->allow_extra_args(false);
+  std::string profile;
+  run->add_option("--profile", profile,
+                  "the method: lanefree (default) or paper (every extension off; --set wins over it)");
   run->add_flag("--quiet", quiet, "no progress and no audit print-out");
   run->add_flag("--strict", strict, "exit with code 3 when the audit fails");
   run->add_flag("--no-trajectories", no_traj, "do not write trajectories.csv");
@@ -217,6 +235,8 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "validate a scenario file and describe it");
   check->add_option("scenario", check_path, "scenario file (TOML)")->required();
   check->add_option("--set", check_sets, "override a parameter: dotted.key=value (repeatable)")->allow_extra_args(false);
+  std::string check_profile;
+  check->add_option("--profile", check_profile, "the method: lanefree (default) or paper");
 
   std::string replay_dir;
   std::string replay_out;
@@ -268,6 +288,7 @@ int main(int argc, char** argv) {
   }
 
   if (check->parsed()) {
+    if (!add_profile(check_profile, check_sets)) return kExitBadInput;
     try {
       const lanefree::ScenarioDef sc = lanefree::load_scenario(check_path, check_sets);
       const lanefree::Model m(sc);
@@ -280,6 +301,9 @@ int main(int argc, char** argv) {
                  sc.params.simulation.duration);
       for (const lanefree::DerivedSetting& d : sc.derived)
         fmt::print("  derived {} = {:.6g} {} ({})\n", d.key, d.value, d.unit, d.rule);
+      if (sc.method != "lanefree")
+        fmt::print("  method {}: {} keys set by its profile (lanefree params)\n", sc.method,
+                   lanefree::method_settings(sc.method).size());
       if (sc.demand.generate) {
         fmt::print("  generated {} of them over {:.6g} s (last release {:.1f} s), drain limit {:.6g} s\n",
                    sc.demand.vehicles.size() - sc.demand.explicit_count, sc.demand.generate->duration,
@@ -336,6 +360,7 @@ int main(int argc, char** argv) {
       }
       sets.push_back("simulation.seed=" + seed);
     }
+    if (!add_profile(profile, sets)) return kExitBadInput;
     sc = lanefree::load_scenario(scenario_path, sets);
   } catch (const lanefree::ScenarioError& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -195,7 +195,7 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   double u_fb = -(g.mu2 * se + (p.b * F_applied * se + Lambda) * v - M) / a;
   // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
   // chatter at low speed: a correction toward s_d stops at s_d within one step
-  if (dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;
+  if (p.yaw_rate_cap && dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;
   double u = v * cs / r + u_fb;
   if (p.desired_rate_feedforward) u += s_d_rate;  // track a moving s_d (decisions.md D8)
   out.tan_delta = sigma * u / std::max(v, kSteerSpeedFloor);

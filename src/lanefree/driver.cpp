@@ -275,7 +275,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
   BoundarySet set =
       boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping, ego.planned_lap);
-  add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
+  if (P.boundary.side_neighbours) add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);
   double c = nl.tan_delta / vp.length;
   if (c < cb.lo || c > cb.hi) d.boundary_active = true;

@@ -59,6 +59,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"controller.circular.gamma3", "", R::None, 0, 0, "", "gamma3 on the ring (not printed in the paper, D11)", ""},
   ParamInfo{"controller.circular.mu1", "1/s", R::Positive, 0, 0, "", "speed gain (D3)", ""},
   ParamInfo{"controller.circular.desired_rate_feedforward", "", R::None, 0, 0, "", "add ds_d/dt to the yaw rate (false: the paper's law, D8)", ""},
+  ParamInfo{"controller.circular.yaw_rate_cap", "", R::None, 0, 0, "", "a feedback yaw rate toward s_d is capped at |e|/T (false: uncapped, as printed; D9)", ""},
   ParamInfo{"controller.circular.rotating.gamma2", "m", R::Positive, 0, 0, "", "rotating: gamma2", ""},
   ParamInfo{"controller.circular.rotating.mu2", "", R::Positive, 0, 0, "", "rotating: orientation gain (D3)", ""},
   ParamInfo{"controller.circular.rotating.Theta_deg", "deg", R::Open, 0, 90, "", "rotating: largest orientation deviation", ""},
@@ -72,6 +73,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"boundary.kappa", "1/m", R::Positive, 0, 0, "< 1/vehicle.length", "approach rate of the body front to a boundary per metre driven (D6)", ""},
   ParamInfo{"boundary.margin", "m", R::NonNegative, 0, 0, "", "extra clearance between body and boundary", ""},
   ParamInfo{"boundary.crossed_blend", "m", R::NonNegative, 0, 0, "", "two crossed corridor bounds blend by exp(-clearance / this); 0: the nearer wins (D46)", ""},
+  ParamInfo{"boundary.side_neighbours", "", R::None, 0, 0, "", "vehicles beside the ego bound its boundary controllers (false: none, as printed; D16)", ""},
   // [corridor]
   ParamInfo{"corridor.phi_b_deg", "deg", R::None, 0, 0, "(0, acos(inner_radius/outer_radius))", "approach line of invisible ODs (Fig. 5b)", "min(30, 0.8 acos(inner_radius / outer_radius))"},
   ParamInfo{"corridor.alpha_min", "", R::Closed, 0, 1, "<= corridor.alpha_max", "lower end of the per-vehicle weight alpha of (27)", ""},
@@ -84,6 +86,8 @@ constexpr std::array kRegistry = {
   ParamInfo{"corridor.next_branch_loop", "", R::None, 0, 0, "", "next-branch ODs to an exit arc loop in to reach it along its axis (D37)", ""},
   ParamInfo{"corridor.entry_apron", "", R::None, 0, 0, "", "near the mouth of an exit narrower than a leaver's front-corner reach, entering bodies keep clear of it by a tapered apron (D51)", ""},
   ParamInfo{"corridor.loop_steer_share", "", R::Closed, 0, 1, "", "a next-branch loop is driven only where it needs at most this share of the steering lock, else one lap more (D52); 0: off", ""},
+  ParamInfo{"corridor.leaver_hand_back", "", R::None, 0, 0, "", "a leaver back inside the outer circle is handed back to the ring-exiting phase (D38)", ""},
+  ParamInfo{"corridor.missed_exit_lap", "", R::None, 0, 0, "", "a vehicle past its exit on the ring goes round once more (D39)", ""},
   // [density]
   ParamInfo{"density.L", "m", R::Positive, 0, 0, "", "length of the Appendix C density rectangle", ""},
   ParamInfo{"density.W", "m", R::Positive, 0, 0, "", "width of the Appendix C density rectangle", ""},
@@ -98,6 +102,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"density.sector_jam_density", "", R::Closed, 0, 1, "", "jam density of (20); 0: rho_max of (18) (D19)", ""},
   ParamInfo{"density.entry_stop_line", "", R::None, 0, 0, "", "(20) at its floor: entering vehicles wait before the outer circle (D19)", ""},
   ParamInfo{"density.stop_line_margin", "m", R::NonNegative, 0, 0, "", "body front to the outer circle at that stop line", ""},
+  ParamInfo{"density.stop_line_lift", "", R::None, 0, 0, "", "a slow ring vehicle waiting on a line-held one lifts its stop line (D19)", ""},
   // [safety]
   ParamInfo{"safety.w_th", "m", R::Positive, 0, 0, "", "half width of the safety controller's path band (35)-(38)", ""},
   ParamInfo{"safety.D_s", "m", R::Positive, 0, 0, "> vehicle.length with leader_from_rear_axle and D_s_leader 0", "safety distance to a cross-point and to an oncoming body", ""},
@@ -115,9 +120,14 @@ constexpr std::array kRegistry = {
   ParamInfo{"safety.guard_road_slack", "m", R::NonNegative, 0, 0, "", "how far off the road a clear braking path may go (D36)", ""},
   ParamInfo{"safety.leaver_axis_band", "", R::None, 0, 0, "", "a leaver looks for oncoming bodies along its exit axis (D40)", ""},
   ParamInfo{"safety.guard_lateral_accel", "m/s^2", R::NonNegative, 0, 0, "", "the guard's swerve turns at most at this lateral acceleration; 0: full lock (D43)", ""},
+  ParamInfo{"safety.braking_curve", "", R::None, 0, 0, "", "(38) also capped by the constant deceleration that stops short of the conflict (false: (38) alone; D15)", ""},
+  ParamInfo{"safety.crossing_priority", "", R::None, 0, 0, "", "at a cross-point only the vehicle that gives way brakes (false: every cross-point ahead binds, as printed; D16)", ""},
+  ParamInfo{"safety.ring_spirals", "", R::None, 0, 0, "", "ring crossings predicted on spirals, askew vehicles along their heading (false: the printed lines; D34)", ""},
+  ParamInfo{"safety.give_way_hold", "", R::None, 0, 0, "", "a give-way at a cross-point holds while the crossing lasts (D34)", ""},
+  ParamInfo{"safety.deadlock_release", "", R::None, 0, 0, "", "fleet-level: one vehicle of each cycle of slow vehicles holding each other creeps (D20, D38)", ""},
   // [policy]
   ParamInfo{"policy.entering_priority", "", R::None, 0, 0, "", "false: rotating vehicles first, with (20); true: entering vehicles first", ""},
-  ParamInfo{"policy.entering_factor", "", R::AtLeast, 1, 0, "", "entering priority: potential of entering vehicles as seen by rotating ones", ""},
+  ParamInfo{"policy.entering_factor", "", R::AtLeast, 1, 0, "", "entering priority: potential of entering vehicles as seen by rotating ones; 1: the same as everyone's (D63)", ""},
   // [release]
   ParamInfo{"release.random_lateral", "", R::None, 0, 0, "", "lateral release position drawn across the entry half (false: its centre)", ""},
   ParamInfo{"release.clear_distance", "m", R::NonNegative, 0, 0, "", "free road needed ahead of a released body, else it waits in a FIFO queue", ""},
@@ -126,6 +136,35 @@ constexpr std::array kRegistry = {
   ParamInfo{"output.replay_interval", "s", R::None, 0, 0, "a positive multiple of simulation.dt", "time between two frames of replay.html", ""},
 };
 // clang-format on
+
+// The paper profile (D64): every extension off. Repairs of misprints and gaps
+// (class a of docs/model.md's table of departures) keep their defaults.
+constexpr std::array kPaperProfile = {
+  ProfileSetting{"controller.circular.desired_rate_feedforward", "false", "D8"},
+  ProfileSetting{"controller.circular.yaw_rate_cap", "false", "D9"},
+  ProfileSetting{"boundary.crossed_blend", "0", "D46"},
+  ProfileSetting{"boundary.side_neighbours", "false", "D16"},
+  ProfileSetting{"corridor.exit_arc_width", "0", "D33"},
+  ProfileSetting{"corridor.next_branch_loop", "false", "D37, D47"},
+  ProfileSetting{"corridor.entry_apron", "false", "D51"},
+  ProfileSetting{"corridor.loop_steer_share", "0", "D52"},
+  ProfileSetting{"corridor.leaver_hand_back", "false", "D38"},
+  ProfileSetting{"corridor.missed_exit_lap", "false", "D39"},
+  ProfileSetting{"density.sector_jam_density", "0", "D19"},
+  ProfileSetting{"density.entry_stop_line", "false", "D19"},
+  ProfileSetting{"density.stop_line_lift", "false", "D19"},
+  ProfileSetting{"safety.D_s_leader", "0", "D35"},
+  ProfileSetting{"safety.guard_horizon", "0", "D21"},
+  ProfileSetting{"safety.braking_guard", "false", "D36, D41, D43"},
+  ProfileSetting{"safety.leaver_axis_band", "false", "D40, D44"},
+  ProfileSetting{"safety.braking_curve", "false", "D15"},
+  ProfileSetting{"safety.crossing_priority", "false", "D16"},
+  ProfileSetting{"safety.ring_spirals", "false", "D34"},
+  ProfileSetting{"safety.give_way_hold", "false", "D34"},
+  ProfileSetting{"safety.deadlock_release", "false", "D20, D38"},
+  ProfileSetting{"policy.entering_factor", "1", "D63"},
+};
+constexpr std::array<std::string_view, 2> kMethods = {"lanefree", "paper"};
 
 // "a.b" -> value, for every leaf of the loader's JSON of a Params
 void flatten(const nlohmann::json& j, const std::string& prefix, std::vector<std::pair<std::string, nlohmann::json>>& out) {
@@ -144,6 +183,19 @@ std::string num(double v) { return fmt::format("{}", v); }
 }  // namespace
 
 std::span<const ParamInfo> param_registry() { return kRegistry; }
+
+std::span<const std::string_view> method_names() { return kMethods; }
+
+std::span<const ProfileSetting> method_settings(std::string_view method) {
+  if (method == "paper") return kPaperProfile;
+  return {};
+}
+
+const ProfileSetting* paper_setting(std::string_view key) {
+  for (const ProfileSetting& s : kPaperProfile)
+    if (s.key == key) return &s;
+  return nullptr;
+}
 
 const ParamInfo* find_param(std::string_view key) {
   const auto it = std::find_if(kRegistry.begin(), kRegistry.end(),
@@ -188,6 +240,10 @@ std::vector<ParamRow> param_rows() {
     row.unit = std::string(p.unit);
     row.range = param_range_text(p);
     row.meaning = std::string(p.meaning);
+    if (const ProfileSetting* ps = paper_setting(p.key)) {
+      row.paper = std::string(ps->value);
+      row.paper_decision = std::string(ps->decision);
+    }
     row.derived = !p.derived_rule.empty();
     if (row.derived) {
       row.default_value = "derived: " + std::string(p.derived_rule);
@@ -212,6 +268,7 @@ std::string params_text() {
     out += fmt::format("{:<{}}  {}", r.key, w, r.default_value);
     if (!r.unit.empty()) out += " " + r.unit;
     if (!r.range.empty()) out += fmt::format("  range {}", r.range);
+    if (!r.paper.empty()) out += fmt::format("  paper {}", r.paper);
     out += fmt::format("\n{:<{}}  {}\n", "", w, r.meaning);
   }
   return out;
@@ -226,13 +283,16 @@ nlohmann::json params_json() {
                    {"range", r.range},
                    {"default", r.default_value},
                    {"derived", r.derived},
+                   {"paper", r.paper},
+                   {"paper_decision", r.paper_decision},
                    {"meaning", r.meaning}});
   }
   return out;
 }
 
 std::string params_markdown() {
-  std::string out = "| key | unit | range | default | meaning |\n|---|---|---|---|---|\n";
+  std::string out =
+      "| key | unit | range | default | paper | meaning |\n|---|---|---|---|---|---|\n";
   // a | inside a cell would end it
   auto cell = [](const std::string& s) {
     std::string c;
@@ -240,8 +300,10 @@ std::string params_markdown() {
     return c;
   };
   for (const ParamRow& r : param_rows())
-    out += fmt::format("| `{}` | {} | {} | {} | {} |\n", r.key, cell(r.unit), cell(r.range),
-                       cell(r.default_value), cell(r.meaning));
+    out += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", r.key, cell(r.unit), cell(r.range),
+                       cell(r.default_value),
+                       r.paper.empty() ? std::string() : fmt::format("{} ({})", r.paper, r.paper_decision),
+                       cell(r.meaning));
   return out;
 }
 

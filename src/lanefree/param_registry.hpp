@@ -63,8 +63,26 @@ struct ParamRow {
   std::string default_value;
   std::string meaning;
   bool derived = false;
+  std::string paper;  // the value of the paper profile, "" where it keeps the default
+  std::string paper_decision;  // the decision(s) it switches off there
 };
 std::vector<ParamRow> param_rows();
+
+// A method profile: the values it gives to keys (decisions.md D64). "lanefree"
+// gives none (every default); "paper" switches every extension off. The loader
+// applies a profile's values over the scenario file's own, and a --set of the
+// same key wins over the profile.
+struct ProfileSetting {
+  std::string_view key;
+  std::string_view value;  // TOML text, as after a --set's '='
+  std::string_view decision;
+};
+// the known method names, "lanefree" first (the default)
+std::span<const std::string_view> method_names();
+// the settings of a method (empty for "lanefree" and for an unknown name)
+std::span<const ProfileSetting> method_settings(std::string_view method);
+// the paper profile's setting of a key, or null when it leaves the default
+const ProfileSetting* paper_setting(std::string_view key);
 
 // `lanefree params`: aligned text; `--json`: an array of objects; `--markdown`:
 // the table of docs/parameters.md

@@ -98,6 +98,9 @@ struct CircularNlfcParams {
   // add the rate of change of s_d along the path to the yaw rate (an extension;
   // false gives the paper's law, which assumes a constant s_d; decisions.md D8)
   bool desired_rate_feedforward = true;
+  // a feedback yaw rate that turns the heading toward s_d is capped at |e|/T, so
+  // that one step does not overshoot s_d (an extension; false: the law uncapped; D9)
+  bool yaw_rate_cap = true;
   CircularPhaseGains rotating{6.0, 40.0, 50.0};
   CircularPhaseGains entering{3.5, 80.0, 80.0};
   CircularPhaseGains exiting{3.5, 80.0, 80.0};
@@ -115,6 +118,9 @@ struct BoundaryParams {
   // crossed_blend), so the nearer boundary wins by far only when it is nearer by
   // more than a few of these; 0 (default) gives the nearer one alone (decisions.md D46)
   double crossed_blend = 0.0;
+  // vehicles beside the ego bound its boundary controllers by half-planes along
+  // their facing side (an askew one by its nearest corner); false: none (D16)
+  bool side_neighbours = true;
 };
 
 // [corridor]
@@ -147,6 +153,13 @@ struct CorridorParams {
   // vehicle whose loop would be tighter goes round once more instead (decisions.md
   // D52); 0 switches the rule off
   double loop_steer_share = 0.7;
+  // a leaver in the exit-branch phase whose axles are both back inside the outer
+  // circle is handed back to the ring-exiting phase (decisions.md D38); false: it
+  // keeps the exit-branch phase
+  bool leaver_hand_back = true;
+  // a vehicle on the ring past its destination's axis goes round once more
+  // (decisions.md D39); false: (27) keeps aiming at the exit point behind it
+  bool missed_exit_lap = true;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C
@@ -169,6 +182,9 @@ struct DensityParams {
   double sector_jam_density = 0.03;
   bool entry_stop_line = true;
   double stop_line_margin = 1.0;  // m, body front to the outer circle at the stop line
+  // a slow ring vehicle whose conflict is a line-held vehicle lifts that vehicle's
+  // stop line for good (decisions.md D19); false: lines are never lifted
+  bool stop_line_lift = true;
 };
 
 // [policy] who has priority where entering and rotating vehicles meet (Section VI.C)
@@ -216,6 +232,22 @@ struct SafetyParams {
   // m/s^2, the braking-path guard's swerve turns at most at this lateral
   // acceleration (about what tyres give on a dry road); 0: full lock (D43)
   double guard_lateral_accel = 8.0;
+  // (38) is also capped by the constant deceleration that brings the ego to the
+  // conflict's speed D_s short of it, once that exceeds |F_min|/2 (D15); false: (38) alone
+  bool braking_curve = true;
+  // at a cross-point only the vehicle that gives way brakes: by priority class,
+  // then the later arrival (D16); false: every cross-point ahead binds the ego, as printed
+  bool crossing_priority = true;
+  // two vehicles in ring phases are predicted on spirals (constant angle to the
+  // circle), a vehicle heading more than 30 deg off s_d along its heading (D34);
+  // false: the printed straight lines and circles along the desired orientation
+  bool ring_spirals = true;
+  // a vehicle that gave way at a cross-point keeps giving way while the crossing
+  // lasts (D34); false: who yields is decided afresh at every step
+  bool give_way_hold = true;
+  // fleet-level: cycles of slow vehicles holding each other are searched over the
+  // whole fleet and one member of each creeps (D20, D38); false: no release
+  bool deadlock_release = true;
 };
 
 // [[demand.vehicles]]
@@ -282,6 +314,10 @@ struct DerivedSetting {
 
 struct ScenarioDef {
   std::string name;
+  // the method (top-level key `method`, the CLI's --profile): "lanefree" (every
+  // extension at its default) or "paper" (the paper's method as printed with only
+  // the decisions that repair its misprints and gaps; param_registry.hpp, D64)
+  std::string method = "lanefree";
   std::string source_path;  // file it was read from ("" when built in code)
   GeometryDef geometry;
   Params params;

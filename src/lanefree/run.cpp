@@ -112,6 +112,20 @@ nlohmann::json audit_to_json(const Audit& a) {
   return j;
 }
 
+nlohmann::json coordination_json(const Params& p) {
+  const SafetyParams& s = p.safety;
+  const bool contact_guard = !s.braking_guard && s.guard_horizon > 0.0;
+  nlohmann::json fleet = {{"deadlock_release", s.deadlock_release},
+                          {"braking_guard", s.braking_guard},
+                          {"contact_guard", contact_guard}};
+  nlohmann::json v2v = {{"give_way_hold", s.give_way_hold},
+                        {"stop_line_lift", p.density.entry_stop_line && p.density.stop_line_lift}};
+  const bool any = s.deadlock_release || s.braking_guard || contact_guard;
+  return {{"fleet_level", std::move(fleet)},
+          {"fleet_level_on", any},
+          {"previous_step_v2v", std::move(v2v)}};
+}
+
 nlohmann::json geometry_to_json(const ScenarioDef& sc) {
   nlohmann::json j;
   j["inner_radius"] = sc.geometry.inner_radius;
@@ -373,6 +387,7 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& opt) {
   }
   s["macro"] = macro_summary(macro.samples(), P.output.macro_interval);
   s["interaction_cutoff_m"] = model->interaction_cutoff;
+  s["coordination"] = coordination_json(P);
   s["parameters"] = scenario_to_json(scenario);
   // D48: the parameters above that the loader derived from the geometry
   nlohmann::json derived = nlohmann::json::object();

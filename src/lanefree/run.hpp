@@ -78,6 +78,13 @@ RunResult run_scenario(const ScenarioDef& scenario, const RunOptions& options);
 void write_file_atomically(const std::filesystem::path& out, const std::string& text);
 
 nlohmann::json audit_to_json(const Audit& a);
+
+// summary.json's `coordination` (docs/model.md, "Who knows what"): the rules of
+// the run that use more than a vehicle's own sensing. `fleet_level`: a stage over
+// the whole fleet's planned commands of the same step (D20, D21, D36);
+// `previous_step_v2v`: a vehicle uses what a neighbour decided in the last step,
+// as it would broadcast it (D19's lift, D34's give-way hold).
+nlohmann::json coordination_json(const Params& p);
 nlohmann::json geometry_to_json(const ScenarioDef& scenario);
 
 }  // namespace lanefree

@@ -77,13 +77,15 @@ bool ahead_on_line(Vec2 from, double theta, Vec2 x) { return dot(x - from, unit(
 bool ahead_on_circle(Vec2 from, Vec2 x) { return ccw_angle(from, x) < kPi; }
 
 // does the ego have to give way to the obstacle at a crossing?
-bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority) {
+bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority,
+            const SafetyParams& sp) {
+  if (!sp.crossing_priority) return true;  // as printed: every cross-point ahead binds (D16)
   if (ego.entering != obs.entering) return rotating_priority ? ego.entering : obs.entering;
   // a give-way already decided holds while the crossing lasts (D34): arrival
   // times swap as soon as the one that gives way slows down. Not when the other
   // is itself waiting on the one giving way: that would hold both for good
-  if (ego.yields_to == obs.id && obs.held_by != ego.id) return true;
-  if (obs.yields_to == ego.id && ego.held_by != obs.id) return false;
+  if (sp.give_way_hold && ego.yields_to == obs.id && obs.held_by != ego.id) return true;
+  if (sp.give_way_hold && obs.yields_to == ego.id && ego.held_by != obs.id) return false;
   // same class: the one that reaches the crossing later gives way (ties: larger id)
   const double t_ego = d_ego / std::max(ego.v, 0.5);
   const double t_obs = d_obs / std::max(obs.v, 0.5);
@@ -208,7 +210,7 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     }
   };
   const double s_ego = ring_angle(ego);
-  const bool ego_spiral = ego.on_ring && std::abs(s_ego) < kMaxSpiral;
+  const bool ego_spiral = sp.ring_spirals && ego.on_ring && std::abs(s_ego) < kMaxSpiral;
   for (const MotionObs& ob : obstacles) {
     const Vec2 rel = ob.p - ego.p;
     if (norm_at_least(rel, d_leader)) continue;
@@ -245,7 +247,7 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     for (int k = 0; k < nc; ++k) {
       const double d_ego = norm(cand[k] - ego.front);
       const double d_obs = norm(cand[k] - ob.front);
-      if (yields(ego, ob, d_ego, d_obs, rotating_priority))
+      if (yields(ego, ob, d_ego, d_obs, rotating_priority, sp))
         consider(d_ego, ConflictKind::CrossPoint, ob.id, 0.0, false);
     }
     // (iii) the closest vehicle in a narrow corridor around the ego's own path
@@ -278,7 +280,7 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
   // D_s (a leader's: D_s_leader) short of it (decisions.md D15)
   const double closing = ego.v * ego.v - target_speed * target_speed;
   const double f_stop = closing <= 0.0 ? 0.0 : gap > 0.05 ? -closing / (2.0 * gap) : vp.F_min;
-  if (f_stop < 0.5 * vp.F_min) fs = std::min(fs, f_stop);
+  if (sp.braking_curve && f_stop < 0.5 * vp.F_min) fs = std::min(fs, f_stop);
   res.F_s = fs;
   return res;
 }

@@ -112,6 +112,7 @@ void circular_fields(P& p, F& f) {
   f("gamma3", p.gamma3);
   f("mu1", p.mu1);
   f("desired_rate_feedforward", p.desired_rate_feedforward);
+  f("yaw_rate_cap", p.yaw_rate_cap);
   f.table("rotating", [&](auto& g) { circular_phase_fields(p.rotating, g); });
   f.table("entering", [&](auto& g) { circular_phase_fields(p.entering, g); });
   f.table("exiting", [&](auto& g) { circular_phase_fields(p.exiting, g); });
@@ -122,6 +123,7 @@ void boundary_fields(P& p, F& f) {
   f("kappa", p.kappa);
   f("margin", p.margin);
   f("crossed_blend", p.crossed_blend);
+  f("side_neighbours", p.side_neighbours);
 }
 
 template <class P, class F>
@@ -137,6 +139,8 @@ void corridor_fields(P& p, F& f) {
   f("next_branch_loop", p.next_branch_loop);
   f("entry_apron", p.entry_apron);
   f("loop_steer_share", p.loop_steer_share);
+  f("leaver_hand_back", p.leaver_hand_back);
+  f("missed_exit_lap", p.missed_exit_lap);
 }
 
 template <class P, class F>
@@ -154,6 +158,7 @@ void density_fields(P& p, F& f) {
   f("sector_jam_density", p.sector_jam_density);
   f("entry_stop_line", p.entry_stop_line);
   f("stop_line_margin", p.stop_line_margin);
+  f("stop_line_lift", p.stop_line_lift);
 }
 
 template <class P, class F>
@@ -186,6 +191,11 @@ void safety_fields(P& p, F& f) {
   f("guard_road_slack", p.guard_road_slack);
   f("leaver_axis_band", p.leaver_axis_band);
   f("guard_lateral_accel", p.guard_lateral_accel);
+  f("braking_curve", p.braking_curve);
+  f("crossing_priority", p.crossing_priority);
+  f("ring_spirals", p.ring_spirals);
+  f("give_way_hold", p.give_way_hold);
+  f("deadlock_release", p.deadlock_release);
 }
 
 template <class P, class F>
@@ -542,10 +552,14 @@ std::optional<std::vector<KeySegment>> split_key(const std::string& key) {
   return segments;
 }
 
-void apply_override(toml::table& root, const std::string& text, Context& ctx) {
+// `source` names where the override comes from in messages ("" for a --set)
+void apply_override(toml::table& root, const std::string& text, Context& ctx,
+                    const std::string& source = {}) {
   const auto eq = text.find('=');
   const std::string key = trim(std::string_view(text).substr(0, eq));
-  const std::string label = fmt::format("--set {}", key.empty() ? trim(text) : key);
+  const std::string label = source.empty()
+                                ? fmt::format("--set {}", key.empty() ? trim(text) : key)
+                                : fmt::format("{} ({})", source, key);
   if (eq == std::string::npos || key.empty()) {
     ctx.fail(label, fmt::format("expected key=value (e.g. controller.circular.mu1=12), got {}",
                                 quote_text(text)));
@@ -608,6 +622,29 @@ void apply_override(toml::table& root, const std::string& text, Context& ctx) {
   if (const toml::node* old = t->get(last)) ctx.forget(*old);
   parsed->visit([&](auto& v) { t->insert_or_assign(last, std::move(v)); });
   ctx.mark_override(t->get(last), label);
+}
+
+// the top-level key `method` (D64): a profile's values go over the file's own,
+// except for keys a --set gave
+void apply_method(toml::table& root, Context& ctx, const std::vector<std::string>& overrides) {
+  const toml::node* node = root.get("method");
+  if (node == nullptr) return;
+  std::string expected;
+  for (std::string_view m : method_names())
+    expected += fmt::format("{}\"{}\"", expected.empty() ? "" : " or ", m);
+  const auto* name = node->as_string();
+  if (name == nullptr) ctx.wrong("method", *node, expected);
+  const std::string method = name->get();
+  const auto known = method_names();
+  if (std::find(known.begin(), known.end(), method) == known.end())
+    ctx.wrong("method", *node, expected);
+  std::set<std::string> given;
+  for (const std::string& o : overrides) given.insert(trim(std::string_view(o).substr(0, o.find('='))));
+  const std::string source = fmt::format("method = \"{}\"", method);
+  for (const ProfileSetting& s : method_settings(method)) {
+    const std::string key(s.key);
+    if (given.count(key) == 0) apply_override(root, key + "=" + std::string(s.value), ctx, source);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -1100,6 +1137,7 @@ ScenarioDef decode(const toml::table& root, Context& ctx, const std::string& sou
   def.source_path = source_name;
   TableReader r(ctx, &root, "");
   r("name", def.name);
+  r("method", def.method);
   r.table("geometry", [&](TableReader& g) {
     g("inner_radius", def.geometry.inner_radius);
     g("outer_radius", def.geometry.outer_radius);
@@ -1168,6 +1206,7 @@ ScenarioDef parse_scenario(std::string_view toml_text, const std::string& source
   }
   try {
     for (const auto& o : overrides) apply_override(root, o, ctx);
+    apply_method(root, ctx, overrides);
     return decode(root, ctx, source_name);
   } catch (const ScenarioError&) {
     throw;
@@ -1199,6 +1238,7 @@ nlohmann::json scenario_to_json(const ScenarioDef& scenario) {
   JsonWriter w;
   w("name", scenario.name);
   w("source_path", scenario.source_path);
+  w("method", scenario.method);
   nlohmann::json branches = nlohmann::json::array();
   for (const auto& b : scenario.geometry.branches) {
     JsonWriter bw;

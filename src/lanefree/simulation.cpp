@@ -303,12 +303,12 @@ void Simulation::update_phases() {
     if (ph == Phase::Rotating && remaining <= c.phi_b) ph = Phase::RingExiting;
     // branch -> ring hand-back (D38): the exit-branch controller and bounds would
     // aim a vehicle that has turned back onto the ring at the axis from behind
-    if (ph == Phase::ExitBranch && back_on_ring(g, p, pf)) {
+    if (P.corridor.leaver_hand_back && ph == Phase::ExitBranch && back_on_ring(g, p, pf)) {
       ph = Phase::RingExiting;
       state_.leaving_by[i] = -1;
     }
     // D39: past its exit on the ring: round once more to the same exit
-    if (zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i])) {
+    if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i])) {
       state_.progress[i] -= 2.0 * kPi;
       ++t.missed_exits;
       ++audit_.missed_exits;
@@ -456,7 +456,7 @@ void Simulation::control(std::vector<Row>& rows) {
       mo.on_ring = true;
       // a vehicle still heading well off its desired orientation (e.g. just
       // entering) moves along its heading for now (D34)
-      if (std::abs(wrap_pi(state_.theta[i] - mo.theta_d)) > kActualSkew) {
+      if (P.safety.ring_spirals && std::abs(wrap_pi(state_.theta[i] - mo.theta_d)) > kActualSkew) {
         mo.circular = false;
         mo.theta_d = state_.theta[i];
       }
@@ -589,9 +589,11 @@ void Simulation::control(std::vector<Row>& rows) {
   for (size_t i = 0; i < n; ++i)
     index_of_[static_cast<size_t>(trips_[static_cast<size_t>(state_.trip[i])].id)] =
         static_cast<int>(i);
-  const std::vector<size_t> released = release_deadlocks(newF, newDelta, sense_and_decide);
+  const std::vector<size_t> released = P.safety.deadlock_release
+                                           ? release_deadlocks(newF, newDelta, sense_and_decide)
+                                           : std::vector<size_t>{};
   if (!released.empty()) guard_contacts(newF, newDelta, released);  // a released creep is checked too
-  lift_stop_lines();
+  if (P.density.stop_line_lift) lift_stop_lines();
   // two-phase update: every command was computed from the same snapshot
   for (size_t i = 0; i < n; ++i) {
     state_.F[i] = newF[i];
