@@ -26,6 +26,11 @@
 #   make verify-lone every OD of 30 generated roundabouts, a lone vehicle at a time from three
 #                    lateral positions, held to the whole bar (LANEFREE_FULL_BAR=1; make test
 #                    runs the same trips as a ratchet on the counts measured on 2026-12-17)
+#   make ablation    the paper profile, the default and the default minus each extension
+#                    (scripts/ablation.py, not part of `make test`) on etoile-rush seeds
+#                    $(ABLATION_SEEDS), etoile-dense and two generated roundabouts, into
+#                    $(ABLATION_DIR)/ablation.md and ablation.csv (resumes where it stopped)
+#                      make ablation [ABLATION_SEEDS='1 2'] [ABLATION_ARGS='--generated 108:28.5']
 #   make study       the demand study (sweeps/etoile-study.toml, not part of `make test`): the
 #                    Etoile rush hour at 0.25x-1.5x demand, both policies, 5 seeds, on a local
 #                    Dask cluster of $(STUDY_WORKERS) workers (default one per core) into
@@ -68,6 +73,10 @@ VERIFY_ARGS    ?=
 GEOMETRIES_DIR   ?= runs/verify-geometries
 GEOMETRIES_SEEDS ?=
 GEOMETRIES_ARGS  ?=
+# the ablation table (make ablation)
+ABLATION_DIR   ?= runs/ablation
+ABLATION_SEEDS ?= 1 2 3 4 5
+ABLATION_ARGS  ?=
 # the demand study (make study); an empty STUDY_WORKERS means one worker per core
 STUDY_SWEEP   ?= sweeps/etoile-study.toml
 STUDY_DIR     ?= runs/study
@@ -80,7 +89,7 @@ COMPARE_OUT    ?= runs/compare
 FORMAT_DIRS := src tests bench
 
 .PHONY: all deps build build-asan build-tsan test test-cpp test-asan test-tsan test-python test-browser run \
-        verify verify-geometries verify-lone study compare bench format format-check clean
+        verify verify-geometries verify-lone ablation study compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -174,6 +183,13 @@ verify: deps build
 verify-geometries: deps build
 	$(PYTHON) scripts/verify_geometries.py --bin $(BUILD_DIR)/lanefree --out $(GEOMETRIES_DIR) \
 	    $(if $(strip $(GEOMETRIES_SEEDS)),--seeds $(GEOMETRIES_SEEDS)) $(GEOMETRIES_ARGS)
+
+# the ablation table (scripts/ablation.py, not part of make test): the paper profile, the
+# default and the default minus each extension, on the rush hour seeds $(ABLATION_SEEDS), the
+# dense burst and generated roundabouts, one simulation at a time, into $(ABLATION_DIR)
+ablation: deps build
+	$(PYTHON) scripts/ablation.py --binary $(BUILD_DIR)/lanefree --out $(ABLATION_DIR) \
+	    --rush-seeds $(ABLATION_SEEDS) $(ABLATION_ARGS)
 
 # the lone-vehicle bar over generated roundabouts, every count zero (exit 1 when it fails)
 verify-lone: deps build
