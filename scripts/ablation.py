@@ -10,6 +10,9 @@ Configurations (decisions.md D64):
     -KEY       the default with one extension switched off: KEY set to the value
                the paper profile gives it (`lanefree params --json`, "paper");
                one row per key whose paper value is not its default
+    paper+KEY  the paper profile with one extension back on (--paper-plus KEY,
+               default safety.crossing_priority: the paper's crossings stop
+               both vehicles, and without the yield rule every run locks)
     -guards    the default with both guards off (safety.braking_guard = false,
                safety.guard_horizon = 0): "-safety.braking_guard" alone falls
                back to the contact guard of D21
@@ -38,6 +41,7 @@ markdown of docs/results.md's ablation section).
 
 import argparse
 import csv
+import hashlib
 import json
 import math
 import os
@@ -66,9 +70,17 @@ def parameters(binary):
     return json.loads(r.stdout)
 
 
-def configurations(params):
+def configurations(params, paper_plus=()):
     """[(name, decisions, cli arguments)] in table order."""
-    configs = [("paper", "all", ["--profile", "paper"]), ("default", "", [])]
+    configs = [("paper", "all", ["--profile", "paper"])]
+    by_key = {p["key"]: p for p in params}
+    for key in paper_plus:
+        p = by_key.get(key)
+        if p is None or not p["paper"]:
+            sys.exit(f"ablation.py: --paper-plus {key}: not a key of the paper profile")
+        configs.append((f"paper+{key}", "all but " + p["paper_decision"],
+                        ["--profile", "paper", "--set", f"{key}={p['default']}"]))
+    configs.append(("default", "", []))
     for p in params:
         if not p["paper"] or p["key"] in NO_ROW:
             continue
@@ -119,6 +131,12 @@ def run_one(binary, scenario, extra, cfg_args, directory):
     return r.returncode, r.stderr.strip().splitlines()[-1:] or [""], time.monotonic() - t0
 
 
+def trips_digest(directory):
+    """sha256 of trips.csv: two runs with the same digest drove every trip alike."""
+    with open(os.path.join(directory, "trips.csv"), "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
 def measure(directory):
     m = verify_geometries.measure_run(directory)
     with open(os.path.join(directory, "summary.json"), encoding="utf-8") as f:
@@ -137,6 +155,7 @@ def measure(directory):
         "left": left,
         "min_ring_speed": m["min_ring_speed"],
         "capacity": m["capacity"],
+        "trips_sha256": trips_digest(directory),
     }
 
 
@@ -150,10 +169,11 @@ def num(v, fmt):
     return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
 
-def row_cells(r):
+def row_cells(r, default):
     if r is None:
-        return ["not run"] + [""] * 7
-    return [str(r["collisions"]), str(r["offroad"]), str(r["wrong_way"]),
+        return ["not run"] + [""] * 8
+    same = default is not None and r["trips_sha256"] == default["trips_sha256"]
+    return ["=" if same else "", str(r["collisions"]), str(r["offroad"]), str(r["wrong_way"]),
             f"{r['exited']}/{r['trips']}", str(r["missed"]), ended_cell(r),
             num(r["min_ring_speed"], ".2f"), num(r["capacity"], ".0f")]
 
@@ -163,12 +183,15 @@ def markdown(configs, scens, results):
     out = []
     for s in scens:
         out += [f"{s[0]}:", "",
-                "| configuration | off | collisions | off-road | wrong-way | out/trips | missed "
-                "exits | end | lowest ring speed (m/s) | capacity (veh/h) |",
-                "|---|---|---|---|---|---|---|---|---|---|"]
+                "| configuration | off | = default | collisions | off-road | wrong-way | out/trips "
+                "| missed exits | end | lowest ring speed (m/s) | capacity (veh/h) |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
+        default = results.get((s[0], "default"))
         for name, dec, _ in configs:
             label = f"`{name}`" if name.startswith("-") else f"**{name}**"
-            out.append(f"| {label} | {dec} | " + " | ".join(row_cells(results.get((s[0], name))))
+            r = results.get((s[0], name))
+            out.append(f"| {label} | {dec} | "
+                       + " | ".join(row_cells(r, default if name != "default" else None))
                        + " |")
         out.append("")
     return "\n".join(out)
@@ -176,7 +199,8 @@ def markdown(configs, scens, results):
 
 def write_csv(path, configs, scens, results):
     cols = ["scenario", "configuration", "decisions", "collisions", "offroad", "wrong_way",
-            "exited", "trips", "missed", "ended_by", "left", "min_ring_speed", "capacity"]
+            "exited", "trips", "missed", "ended_by", "left", "min_ring_speed", "capacity",
+            "trips_sha256"]
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=cols)
         w.writeheader()
@@ -195,12 +219,14 @@ def main(argv=None):
     ap.add_argument("--no-dense", dest="dense", action="store_false")
     ap.add_argument("--generated", nargs="*", default=["108:28.5", "112:31.2"],
                     help="SEED:DEMAND (vehicles a minute) of generated roundabouts")
+    ap.add_argument("--paper-plus", nargs="*", default=["safety.crossing_priority"],
+                    help="keys of the paper profile put back to their default, one row each")
     ap.add_argument("--only", nargs="*", default=None, help="configuration names to run")
     ap.add_argument("--table-only", action="store_true", help="no runs: the table of those there")
     args = ap.parse_args(argv)
     if not os.access(args.binary, os.X_OK):
         sys.exit(f"ablation.py: {args.binary}: not an executable (make build first)")
-    configs = configurations(parameters(args.binary))
+    configs = configurations(parameters(args.binary), args.paper_plus)
     if args.only is not None:
         configs = [c for c in configs if c[0] in args.only]
     scens = scenarios(args, args.out)

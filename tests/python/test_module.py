@@ -31,6 +31,21 @@ class LoadTest(TempDirTestCase):
         self.assertEqual(sc.derived["corridor.exit_arc_width"],
                          {"value": 4.2 + 1.7, "unit": "m", "rule": "vehicle.length + vehicle.width"})
 
+    def test_the_paper_profile_from_an_override_dict(self):
+        # {"method": "paper"} is the CLI's --profile paper (decisions.md D64): every
+        # extension at the registry's paper value, a key given beside it wins
+        sc = lanefree.load(E20, {"method": "paper", "safety.braking_guard": True, **SHORT})
+        p = sc.to_dict()
+        self.assertEqual(p["method"], "paper")
+        self.assertFalse(p["safety"]["deadlock_release"])
+        self.assertTrue(p["safety"]["braking_guard"])
+        self.assertEqual(lanefree.load(E20).to_dict()["method"], "lanefree")
+        paper = {r["key"]: r["paper"] for r in lanefree.parameters() if r["paper"]}
+        self.assertEqual(paper["safety.deadlock_release"], "false")
+        with self.assertRaises(lanefree.ScenarioError) as e:
+            lanefree.load(E20, {"method": "papers"})
+        self.assertIn("key 'method'", str(e.exception))
+
     def test_parse_a_string(self):
         with open(E20, encoding="utf-8") as f:
             text = f.read()
@@ -200,7 +215,8 @@ class ParametersTest(unittest.TestCase):
                 else:
                     flat.append(prefix + k)
         sc = lanefree.load(E20).to_dict()
-        walk({k: sc[k] for k in sc if k not in ("name", "source_path", "geometry", "demand")}, "")
+        walk({k: sc[k] for k in sc
+              if k not in ("name", "source_path", "method", "geometry", "demand")}, "")
         self.assertEqual(sorted(flat), sorted(p["key"] for p in params))
 
 
