@@ -281,6 +281,9 @@ TEST_F(Cli, CheckDescribesEtoile) {
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(contains(r.out, "12 branches")) << r.out;
   EXPECT_TRUE(contains(r.out, "144 ODs")) << r.out;
+  // D54 makes six ODs two branches away short ones; the radius behind it
+  EXPECT_TRUE(contains(r.out, "18 visible, 18 next-branch, 108 invisible")) << r.out;
+  EXPECT_TRUE(contains(r.out, "planned turn radius 6.00 m")) << r.out;
   EXPECT_TRUE(r.err.empty()) << r.err;
 }
 

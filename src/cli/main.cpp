@@ -301,6 +301,10 @@ int main(int argc, char** argv) {
                  sc.params.simulation.duration);
       for (const lanefree::DerivedSetting& d : sc.derived)
         fmt::print("  derived {} = {:.6g} {} ({})\n", d.key, d.value, d.unit, d.rule);
+      if (m.offsets.turn_radius > 0.0)
+        fmt::print("  planned turn radius {:.2f} m (vehicle.length / tan(corridor.loop_steer_share * "
+                   "vehicle.delta_max_deg); loops and chords tighter than it are not planned, D52, D54)\n",
+                   m.offsets.turn_radius);
       if (sc.method != "lanefree")
         fmt::print("  method {}: {} keys set by its profile (lanefree params)\n", sc.method,
                    lanefree::method_settings(sc.method).size());
