@@ -379,13 +379,9 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
 // ---------------------------------------------------------------------------
 // boundary_set()
 
-BodyOffsets etoile_offsets() {
-  const Params& p = etoile_scenario().params;
-  return body_offsets(etoile(), p.vehicle, p.boundary);
-}
 
 TEST(CorridorBoundarySet, OffsetsByHand) {
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   EXPECT_DOUBLE_EQ(o.width, 1.7);
   EXPECT_DOUBLE_EQ(o.length, 4.2);
   EXPECT_DOUBLE_EQ(o.margin, 0.1);
@@ -403,7 +399,7 @@ TEST(CorridorBoundarySet, IslandOffsetKeepsTheBodyClear) {
   // whose heading points into or along the ring (s in [0, pi/2], rear state) keeps
   // at least the margin from the island
   const Roundabout& g = etoile();
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   for (double s_deg = 0.0; s_deg <= 90.0; s_deg += 2.5) {
     for (double phi_deg = 0.0; phi_deg < 360.0; phi_deg += 45.0) {
       // rear at radius r_rear with deviation s; solve |rear + L h| = rho for r_rear
@@ -427,7 +423,7 @@ TEST(CorridorBoundarySet, IslandOffsetKeepsTheBodyClear) {
 TEST(CorridorBoundarySet, InvisibleMidRing) {
   const Roundabout& g = etoile();
   const Corridor c = corridor(0, 6);
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   const BoundarySet set = boundary_set(g, c, Zone::Ring, 0.5 * kPi, o);
   ASSERT_EQ(set.group_count, 2);
   EXPECT_EQ(set.corner_count, 0);
@@ -458,7 +454,7 @@ TEST(CorridorBoundarySet, InvisibleMidRing) {
 TEST(CorridorBoundarySet, InvisibleNearExitMouth) {
   const Roundabout& g = etoile();
   const Corridor c = corridor(0, 6);
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   const BoundarySet set = boundary_set(g, c, Zone::Ring, kPi - deg2rad(10.0), o);
   ASSERT_EQ(set.group_count, 3);
   // right: the exit mouth, the Grande-Armee exit edge y = 11.72 (offset to 10.77)
@@ -510,7 +506,7 @@ TEST(CorridorBoundarySet, InvisibleNearExitMouth) {
 TEST(CorridorBoundarySet, EntryBranchZone) {
   const Roundabout& g = etoile();
   const Corridor c = corridor(0, 6);
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   const BoundarySet set = boundary_set(g, c, Zone::EntryBranch, 0.02, o);
   ASSERT_EQ(set.group_count, 2);
   // right: the entry edge y = 13.92 (offset to 12.97) or the outer circle
@@ -566,7 +562,7 @@ TEST(CorridorBoundarySet, EntryBranchZone) {
 // Mac-Mahon (4.40 m) get the difference as an apron at the mouth; a wide exit none
 TEST(CorridorBoundarySet, EntryApronOfNarrowExits) {
   const Roundabout& g = etoile();
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   const double reach = std::hypot(4.2, 0.85) + 0.95;
   EXPECT_DOUBLE_EQ(entry_apron_clearance(g.branch(0), o), 0.0);  // Champs-Elysees, 13.92 m
   const int iena = 10;
@@ -602,7 +598,7 @@ TEST(CorridorBoundarySet, EntryApronOfNarrowExits) {
 
 TEST(CorridorBoundarySet, RingNearEntryAndShortOd) {
   const Roundabout& g = etoile();
-  const BodyOffsets o = etoile_offsets();
+  const BodyOffsets o = model_offsets();
   // invisible OD 10 deg into the ring: entry edge or circle, entry median, island
   {
     const BoundarySet set = boundary_set(g, corridor(0, 6), Zone::Ring, deg2rad(10.0), o);

@@ -261,10 +261,6 @@ bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
   return dot(h, axis) > 0.0;
 }
 
-}  // namespace
-
-namespace {
-
 // D7: a road corner bounds the turn from beside the rear axle to kCornerAhead
 // ahead of the front (measured at 6-7 m/s, about three steps of travel); D55:
 // or to the distance the front covers in boundary.corner_ahead_time, if longer

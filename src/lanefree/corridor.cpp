@@ -97,6 +97,18 @@ bool is_next_branch(const Roundabout& g, int o, int d) {
 constexpr double kEntryWindow = 25.0 * kPi / 180.0;  // rad, how far the entry mouth matters
 constexpr double kPieceWindow = 5.0 * kPi / 180.0;   // rad, overlap of adjacent boundary pieces
 
+// the lowest entry lateral position from which a visible OD's chord (spanning
+// `total`) can be reached. The chord leaves lat tan(total/2) of room along the
+// axis at the mouth for a vehicle at lateral lat (D12). D54: the front, which the
+// boundary controllers bound (D7), is lat sin(total/2) from the chord there, and
+// its turn of pi/2 - total/2 onto the chord at radius rho takes rho (1 - sin(total/2))
+double chord_lateral_min(double total, const CorridorParams& cp, const BodyOffsets& off) {
+  const double d12 = cp.mouth_clearance / std::tan(0.5 * total);
+  if (!cp.chord_turn_room || off.turn_radius <= 0.0) return d12;
+  const double half_sin = std::sin(0.5 * total);
+  return std::max(d12, (off.turn_radius * (1.0 - half_sin) + off.margin) / half_sin);
+}
+
 }  // namespace
 
 LateralRange release_lateral_limits(const Branch& b, const BodyOffsets& off, OdKind kind) {
@@ -135,14 +147,7 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.loops = true;
     c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
   };
-  // the chord leaves lat * tan(total/2) of room along the axis at the mouth for a
-  // vehicle at lateral lat (D12). D54: the front, which the boundary controllers
-  // bound (D7), is lat sin(total/2) from the chord there, and its turn of
-  // pi/2 - total/2 onto the chord at radius rho takes rho (1 - sin(total/2)) of it
-  const double half_sin = std::sin(0.5 * c.total);
-  const double turn_lateral = (off.turn_radius * (1.0 - half_sin) + off.margin) / half_sin;
-  const double lateral_min =
-      std::max(cp.mouth_clearance / std::tan(0.5 * c.total), cp.chord_turn_room && off.turn_radius > 0.0 ? turn_lateral : 0.0);
+  const double lateral_min = chord_clear ? chord_lateral_min(c.total, cp, off) : 0.0;
   if (is_next_branch(g, origin, destination)) {
     short_od();
   } else if (chord_clear && lateral_min <= release_lateral_limits(bo, off, OdKind::Visible).hi) {

@@ -102,7 +102,8 @@ struct Corridor {
   Vec2 approach_p0;         // invisible: inner point of the approach line
   Vec2 approach_nrm;        // invisible: normal of the approach line into the corridor
   // m from the median: lowest lateral position on the entry branch from which the
-  // ring part can be reached (visible ODs: mouth_clearance / tan(total/2)); 0 otherwise
+  // ring part can be reached (visible ODs: mouth_clearance / tan(total/2), or where
+  // the front can turn onto the chord if further, D54); 0 otherwise
   double entry_lateral_min = 0.0;
   // m, D51: the extra clearance from the median that an entering body keeps at the
   // entry mouth (0: none); it tapers to 0 at kApronDepth body lengths out
