@@ -89,6 +89,7 @@ TEST(CorridorKinds, EtoileRuleForAll144Ods) {
       // 4 away at least 116.1 deg on the Etoile)
       if (c.kind == OdKind::Visible) {
         EXPECT_GE(kRout * std::cos(0.5 * c.total), kRin);
+        EXPECT_GE(dot(c.p_origin, c.chord_nrm), kRin);  // the chord's distance from the centre
       }
       if (c.kind == OdKind::Invisible && k != 0) {
         EXPECT_LT(kRout * std::cos(0.5 * c.total), kRin);
@@ -144,6 +145,91 @@ TEST(CorridorKinds, AChordTheFrontCannotTurnOntoFromTheEntryIsAShortOd) {
   const Corridor paper = make_corridor(g, 1, 3, cp, o);
   EXPECT_EQ(paper.kind, OdKind::Visible);
   EXPECT_NEAR(paper.entry_lateral_min, 2.0 / std::tan(0.5 * paper.total), 1e-12);
+}
+
+// D66: the quarter circle of D33 (radius rho, centre rho clockwise of the exit
+// half's centre on the outer circle) reaches into the chord to the exit's median
+// point; the chord tangent to it keeps the whole arc in the corridor
+TEST(CorridorKinds, AVisibleChordToANarrowExitIsTangentToItsArc) {
+  const Roundabout& g = etoile();
+  const BodyOffsets o = model_offsets();
+  CorridorParams cp = etoile_scenario().params.corridor;
+  EXPECT_FALSE(cp.chord_to_exit_arc);  // an option, off by default
+  cp.chord_to_exit_arc = true;
+  const int friedland = 1, mac_mahon = 4;
+  ASSERT_TRUE(has_exit_arc(g, mac_mahon, cp));
+  const Branch& bd = g.branch(mac_mahon);
+  const double rho = cp.exit_arc_radius;
+  const Vec2 centre = exit_mouth_point(g, mac_mahon) - rho * bd.n;
+  auto arc_point = [&](double t) { return centre - rho * std::cos(t) * bd.a + rho * std::sin(t) * bd.n; };
+  auto lowest = [&](const Corridor& c) {
+    double lo = 1e9;
+    for (int i = 0; i <= 90; ++i) lo = std::min(lo, dot(arc_point(deg2rad(i)) - c.p_origin, c.chord_nrm));
+    return lo;
+  };
+  const Corridor tangent = make_corridor(g, friedland, mac_mahon, cp, o);
+  ASSERT_EQ(tangent.kind, OdKind::Visible);
+  EXPECT_NEAR(dot(centre - tangent.p_origin, tangent.chord_nrm), rho, 1e-9);
+  EXPECT_GE(lowest(tangent), -1e-9);
+  // it spans more than the chord to the median point and still clears the island
+  const double psi = std::acos(dot(tangent.chord_nrm, g.branch(friedland).a));
+  EXPECT_GT(psi, 0.5 * tangent.total);
+  EXPECT_GE(kRout * std::cos(psi), kRin);
+  EXPECT_GT(dot(tangent.p_dest - tangent.p_origin, tangent.chord_nrm), 0.0);
+  // the polyline: the chord to the destination axis, then the axis to the median point
+  const std::vector<Vec2> pl = tangent.inner_polyline(g);
+  ASSERT_EQ(pl.size(), 3u);
+  EXPECT_NEAR(wrap_pi(std::atan2(pl[1].y, pl[1].x) - bd.angle), 0.0, 1e-9);
+  EXPECT_LT(norm(pl[1]), kRout);
+  EXPECT_NEAR(dot(pl[1] - tangent.p_origin, tangent.chord_nrm), 0.0, 1e-9);
+  // the entry's lateral minimum follows the wider span (D54 with psi for total / 2)
+  CorridorParams off = cp;
+  off.chord_to_exit_arc = false;
+  const Corridor printed = make_corridor(g, friedland, mac_mahon, off, o);
+  ASSERT_EQ(printed.kind, OdKind::Visible);
+  EXPECT_LT(lowest(printed), -0.5);  // part of the arc lies beyond the printed chord
+  EXPECT_NEAR(printed.chord_nrm.x, unit(g.branch(friedland).angle + 0.5 * printed.total).x, 1e-12);
+  EXPECT_LT(tangent.entry_lateral_min, printed.entry_lateral_min);
+  // a wide exit keeps the chord to its median point
+  const Corridor wide = make_corridor(g, friedland, 3, cp, o);
+  EXPECT_NEAR(dot(wide.p_dest - wide.p_origin, wide.chord_nrm), 0.0, 1e-9);
+}
+
+// D67: on a large ring a short OD to a narrow exit that cannot loop in (its loop
+// would cross the island) takes the exit arc, whose start lies well past its
+// entry; where the arc would start by the entry turn it does not
+TEST(CorridorKinds, AShortOdThatCannotLoopTakesTheExitArcWhereItStartsPastTheEntry) {
+  GeometryDef gd;
+  gd.inner_radius = 102.2;
+  gd.outer_radius = 123.0;
+  gd.branches = {{"a", 354.622, 3.46, 3.87, 50.0},
+                 {"b", 22.321, 6.26, 3.2, 50.0},
+                 {"c", 120.0, 8.0, 8.0, 50.0},
+                 {"d", 240.0, 8.0, 8.0, 50.0}};
+  const Roundabout g(gd);
+  CorridorParams cp = etoile_scenario().params.corridor;
+  cp.exit_arc_width = 5.9;
+  cp.exit_arc_radius = 8.0;
+  const VehicleParams vp = etoile_scenario().params.vehicle;
+  const BodyOffsets o = body_offsets(g, vp, BoundaryParams{}, planned_turn_radius(vp, cp.loop_steer_share));
+  const Corridor c = make_corridor(g, 0, 1, cp, o);
+  EXPECT_EQ(c.kind, OdKind::NextBranch);
+  EXPECT_FALSE(c.loops);
+  EXPECT_TRUE(c.exit_arc);
+  // the arc's start: (3.46 + 2 rho + 4.2 + 8) / 123 rad past the entry axis, at least
+  const Vec2 start = exit_arc_start(g, 1, cp.exit_arc_radius);
+  const double at = wrap_2pi(std::atan2(start.y, start.x) - g.branch(0).angle);
+  EXPECT_GT(at, (3.46 + 2.0 * o.turn_radius + 4.2 + 8.0) / 123.0);
+  EXPECT_GE(norm(start), c.arc_radius);
+  cp.short_od_exit_arc = false;
+  EXPECT_FALSE(make_corridor(g, 0, 1, cp, o).exit_arc);
+  // the next branch 12 deg away: the arc would start by the entry turn
+  cp.short_od_exit_arc = true;
+  gd.branches[1].angle_deg = 6.6;
+  const Roundabout close(gd);
+  const Corridor near = make_corridor(close, 0, 1, cp, o);
+  EXPECT_EQ(near.kind, OdKind::NextBranch);
+  EXPECT_FALSE(near.exit_arc);
 }
 
 // ---------------------------------------------------------------------------

@@ -109,6 +109,56 @@ double chord_lateral_min(double total, const CorridorParams& cp, const BodyOffse
   return std::max(d12, (off.turn_radius * (1.0 - half_sin) + off.margin) / half_sin);
 }
 
+// D66: half the angle a visible OD's chord spans, from the entry's median point.
+// The chord to the exit's median point spans total; a narrow exit is reached on
+// the quarter circle of D33 (radius rho, centre rho clockwise of the exit half's
+// centre on the outer circle), which lies partly inside that chord, so the chord's
+// boundary holds the front off the arc and a leaver arrives far off the exit
+// axis. The line from the median point tangent to the circle, the circle on its
+// outer side, lets the arc be driven; it is taken where it spans more than the
+// chord and clears the island.
+double chord_half_span(const Roundabout& g, int origin, int destination, double total,
+                       const CorridorParams& cp) {
+  const double half = 0.5 * total;
+  if (!cp.chord_to_exit_arc || !has_exit_arc(g, destination, cp)) return half;
+  const Branch& bo = g.branch(origin);
+  const double rho = cp.exit_arc_radius;
+  const Vec2 centre = exit_mouth_point(g, destination) - rho * g.branch(destination).n;
+  const Vec2 dc = centre - g.outer_radius() * bo.a;
+  const double d = norm(dc);
+  if (d <= rho) return half;
+  // the tangent's normal lies acos(rho / d) from the direction to the centre; of
+  // the two tangents, the one whose normal points out of the ring at mid-chord
+  const double beta = std::atan2(dc.y, dc.x) - bo.angle;
+  const double psi = wrap_pi(beta - std::acos(rho / d));
+  if (psi <= half || psi >= 0.5 * kPi) return half;
+  if (g.outer_radius() * std::cos(psi) < g.inner_radius()) return half;
+  return psi;
+}
+
+// D67: a short OD that does not loop in (D37: its loop would not clear the
+// island) would reach a narrow exit on (27) alone, nearly along the ring's
+// tangent, and turn into a half narrower than that turn needs at the mouth. It
+// takes the exit arc of D33 where the arc's start lies outside the corridor's
+// inner arc and far enough past the entry for the vehicle to be on the ring by
+// then: the entry half, the turn onto the ring at the planned radius rho of D52
+// (rho along the ring), rho more to settle on (27), the body length from the
+// front, which crosses the outer circle first, to the reference point (the rear
+// axle), and the descent to the arc's start, exit_arc_radius inside the outer
+// circle, at no more than 45 deg to the tangent (as far along the ring):
+// (entry_width + 2 rho + sigma + exit_arc_radius) / R past the origin axis. D33's
+// "a next-branch OD enters where the arc would start" holds only on small rings.
+bool short_od_takes_arc(const Roundabout& g, const Corridor& c, const CorridorParams& cp,
+                        const BodyOffsets& off) {
+  if (!cp.short_od_exit_arc || c.loops) return false;
+  const Branch& bo = g.branch(c.origin);
+  const Vec2 start = exit_arc_start(g, c.destination, cp.exit_arc_radius);
+  const double at = wrap_2pi(std::atan2(start.y, start.x) - bo.angle);
+  const double entry_run =
+      (bo.entry_width + 2.0 * off.turn_radius + off.length + cp.exit_arc_radius) / g.outer_radius();
+  return at > entry_run && at < c.total && norm(start) >= c.arc_radius + off.margin;
+}
+
 }  // namespace
 
 LateralRange release_lateral_limits(const Branch& b, const BodyOffsets& off, OdKind kind) {
@@ -147,12 +197,17 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.loops = true;
     c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
   };
-  const double lateral_min = chord_clear ? chord_lateral_min(c.total, cp, off) : 0.0;
+  const double half_span = chord_clear ? chord_half_span(g, origin, destination, c.total, cp) : 0.0;
+  const double lateral_min = chord_clear ? chord_lateral_min(2.0 * half_span, cp, off) : 0.0;
   if (is_next_branch(g, origin, destination)) {
     short_od();
   } else if (chord_clear && lateral_min <= release_lateral_limits(bo, off, OdKind::Visible).hi) {
     c.kind = OdKind::Visible;
-    c.chord_nrm = unit(bo.angle + 0.5 * c.total);
+    c.chord_nrm = unit(bo.angle + half_span);
+    // where the chord line meets the destination axis: R cos(psi) / cos(total - psi) out
+    c.chord_end = half_span > 0.5 * c.total
+                      ? (R * std::cos(half_span) / std::cos(c.total - half_span)) * bd.a
+                      : c.p_dest;
     c.entry_lateral_min = lateral_min;
   } else if (chord_clear) {
     // D47: the chord clears the island but leaves no room at the entry mouth for
@@ -168,7 +223,8 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     if (dot(probe - c.approach_p0, nrm) < 0.0) nrm = -1.0 * nrm;
     c.approach_nrm = nrm;
   }
-  c.exit_arc = c.kind != OdKind::NextBranch && has_exit_arc(g, destination, cp);
+  c.exit_arc = has_exit_arc(g, destination, cp) &&
+               (c.kind != OdKind::NextBranch || short_od_takes_arc(g, c, cp, off));
   if (cp.entry_apron) c.entry_apron = entry_apron_clearance(bo, off);
   // D47: the arc ends on the half's centre line; its front runs sqrt(rho^2 + sigma^2)
   // - rho outside the rear's circle, so the body's left side reaches that sweep +
@@ -272,7 +328,8 @@ std::vector<Vec2> Corridor::inner_polyline(const Roundabout& g, int samples_per_
   };
   switch (kind) {
     case OdKind::Visible:
-      out = {p_origin, p_dest};
+      out = {p_origin, chord_end};
+      if (chord_end.x != p_dest.x || chord_end.y != p_dest.y) out.push_back(p_dest);  // D66: then along the axis
       break;
     case OdKind::NextBranch:
       out.push_back(p_origin);

@@ -99,6 +99,9 @@ struct Corridor {
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
+  // visible: where the chord meets the destination axis: p_dest, or inside the ring
+  // for the chord tangent to a narrow exit's arc (D66), which continues past the axis
+  Vec2 chord_end;
   Vec2 approach_p0;         // invisible: inner point of the approach line
   Vec2 approach_nrm;        // invisible: normal of the approach line into the corridor
   // m from the median: lowest lateral position on the entry branch from which the

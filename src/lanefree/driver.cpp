@@ -36,11 +36,13 @@ const Model::ExitArc* narrow_exit_of(const Model& m, int destination) {
 }
 
 // The exit arc an OD takes to its exit, or nullptr: only narrow exits have one, and
-// a next-branch OD enters where the arc would start, so it takes none (D33; it
-// loops in instead, D37). A vehicle going round again after a missed exit (D39)
-// comes from far upstream: it takes the arc whatever its OD.
+// a next-branch OD mostly enters where the arc would start, so it takes none (D33;
+// it loops in instead, D37) unless its corridor says so (Corridor::exit_arc, D67).
+// A vehicle going round again after a missed exit (D39) comes from far upstream:
+// it takes the arc whatever its OD.
 const Model::ExitArc* exit_arc_of(const Model& m, int origin, int destination, bool lapping) {
-  if (!lapping && m.corridor(origin, destination).kind == OdKind::NextBranch) return nullptr;
+  // D67: a short OD that does not loop in takes it where it starts beyond its entry
+  if (!lapping && !m.corridor(origin, destination).exit_arc) return nullptr;
   return narrow_exit_of(m, destination);
 }
 

@@ -141,6 +141,8 @@ void corridor_fields(P& p, F& f) {
   f("next_branch_loop", p.next_branch_loop);
   f("entry_apron", p.entry_apron);
   f("chord_turn_room", p.chord_turn_room);
+  f("chord_to_exit_arc", p.chord_to_exit_arc);
+  f("short_od_exit_arc", p.short_od_exit_arc);
   f("loop_steer_share", p.loop_steer_share);
   f("leaver_hand_back", p.leaver_hand_back);
   f("missed_exit_lap", p.missed_exit_lap);
