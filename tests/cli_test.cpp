@@ -284,6 +284,9 @@ TEST_F(Cli, CheckDescribesEtoile) {
   // D54 makes six ODs two branches away short ones; the radius behind it
   EXPECT_TRUE(contains(r.out, "18 visible, 18 next-branch, 108 invisible")) << r.out;
   EXPECT_TRUE(contains(r.out, "planned turn radius 6.00 m")) << r.out;
+  // of the 18 short ODs 14 loop in and 2 take the exit arc (D67)
+  EXPECT_TRUE(contains(r.out, "short ODs: 14 loop in to their exit (D37, D47), 2 take its exit arc (D67), 2 (27) alone"))
+      << r.out;
   EXPECT_TRUE(r.err.empty()) << r.err;
 }
 

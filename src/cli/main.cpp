@@ -293,7 +293,14 @@ int main(int argc, char** argv) {
       const lanefree::ScenarioDef sc = lanefree::load_scenario(check_path, check_sets);
       const lanefree::Model m(sc);
       int kinds[3] = {0, 0, 0};
-      for (const auto& c : m.corridors) ++kinds[static_cast<int>(c.kind)];
+      int looping = 0, on_arc = 0;  // short ODs that loop in (D37, D47), that take the exit arc (D67)
+      for (const auto& c : m.corridors) {
+        ++kinds[static_cast<int>(c.kind)];
+        if (c.kind == lanefree::OdKind::NextBranch) {
+          looping += c.loops;
+          on_arc += c.exit_arc;
+        }
+      }
       fmt::print("{}: ok\n  scenario '{}': {} branches, {} ODs ({} visible, {} next-branch, {} invisible)\n",
                  check_path, sc.name, m.geometry.branch_count(), m.corridors.size(), kinds[0], kinds[1], kinds[2]);
       fmt::print("  ring {} m to {} m, vehicles {}, dt {} s, duration {:.6g} s\n", sc.geometry.inner_radius,
@@ -305,6 +312,9 @@ int main(int argc, char** argv) {
         fmt::print("  planned turn radius {:.2f} m (vehicle.length / tan(corridor.loop_steer_share * "
                    "vehicle.delta_max_deg); loops and chords tighter than it are not planned, D52, D54)\n",
                    m.offsets.turn_radius);
+      if (kinds[1] > 0)
+        fmt::print("  short ODs: {} loop in to their exit (D37, D47), {} take its exit arc (D67), {} (27) alone\n",
+                   looping, on_arc, kinds[1] - looping - on_arc);
       if (sc.method != "lanefree")
         fmt::print("  method {}: {} keys set by its profile (lanefree params)\n", sc.method,
                    lanefree::method_settings(sc.method).size());
