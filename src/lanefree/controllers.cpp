@@ -92,6 +92,14 @@ AuraPolar aura_with(const AuraEgo& e, Vec2 other, double rj, double phij) {
 
 }  // namespace
 
+NeighborObs with_polar(NeighborObs nb) {
+  nb.phif = std::atan2(nb.yf, nb.xf);
+  nb.rf = norm(Vec2{nb.xf, nb.yf});
+  nb.sin_s = std::sin(wrap_pi(nb.theta - (nb.phif + 0.5 * kPi)));
+  nb.polar = true;
+  return nb;
+}
+
 AuraPolar aura_coordinates(Vec2 ego, Vec2 other, double s_d) {
   return aura_with(aura_ego(ego, s_d), other, norm(other), std::atan2(other.y, other.x));
 }
@@ -115,10 +123,12 @@ NlfcOutput straight_nlfc(const EgoObs& ego, double theta_d, double v_star,
   const double gamma1 = p.gamma1_0 + p.gamma1_v * v;
   double sx = 0.0;  // sum V'(d) (x_i - x_j) / d
   double sy = 0.0;  // sum V'(d) (y_i - y_j) / d
+  // to_skewed's rotation by theta_d, its cosine and sine once for every neighbour
+  const double cd = std::cos(theta_d);
+  const double sd = std::sin(theta_d);
   for (const NeighborObs& nb : neighbors) {
-    const Skewed o = to_skewed(nb.xf, nb.yf, nb.theta, theta_d);
-    const double dx = me.x - o.x;
-    const double dy = me.y - o.y;
+    const double dx = me.x - (nb.xf * cd + nb.yf * sd);
+    const double dy = me.y - (nb.yf * cd - nb.xf * sd);
     const double d = std::sqrt(dx * dx + p.p * dy * dy);  // (10)
     if (d < 1e-9) continue;
     const double vd = nb.weight * potential_derivative(d, gamma1, p.gamma2, p.gamma3);
@@ -158,20 +168,20 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   // the ego's share of the aura and of M, the same for every neighbour
   const AuraEgo aura_i = aura_ego({xf, yf}, s_d);
   const double sin_si = std::sin(me.s);
-  for (const NeighborObs& nb : neighbors) {
+  for (const NeighborObs& given : neighbors) {
+    const NeighborObs nb = given.polar ? given : with_polar(given);
     // Appendix B aura aligned with the ego's desired deviation
-    const double phi_j = std::atan2(nb.yf, nb.xf);
-    const AuraPolar ap = aura_with(aura_i, {nb.xf, nb.yf}, norm(Vec2{nb.xf, nb.yf}), phi_j);
+    const AuraPolar ap = aura_with(aura_i, {nb.xf, nb.yf}, nb.rf, nb.phif);
     const double dphi = wrap_pi(ap.phii - ap.phij);
     const double dr = ap.ri - ap.rj;
-    const double d = aura_distance(ap, p.p);  // (45), (15) when s_d = 0
+    // (45), (15) when s_d = 0, as aura_distance; its sine of half the angle is used below too
+    const double half = std::sin(0.5 * dphi);
+    const double d = std::sqrt(p.p * dr * dr + 4.0 * ap.ri * ap.rj * half * half);
     if (d < 1e-9) continue;
     const double vd = nb.weight * potential_derivative(d, gamma1, g.gamma2, p.gamma3);
     phi_sum += ap.ri * vd * ap.rj * std::sin(dphi) / d;
-    const double half = std::sin(0.5 * dphi);
     lambda_int -= (p.p * dr + 2.0 * ap.rj * half * half) * vd / d;
-    const double sj = wrap_pi(nb.theta - (phi_j + 0.5 * kPi));
-    M += viscous_kernel(d, p.q, p.lambda) * (std::sin(sj) - sin_si);
+    M += viscous_kernel(d, p.q, p.lambda) * (nb.sin_s - sin_si);
   }
   // (14) Phi; G is off as in the paper
   const double Phi = phi_sum / omega_star;

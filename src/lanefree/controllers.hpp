@@ -27,7 +27,18 @@ struct NeighborObs {
   double theta = 0.0;
   double v = 0.0;
   double weight = 1.0;  // potential amplification (entering-priority policy), 1 by default
+  // the front's polar coordinates and the sine of its heading's deviation from
+  // the counter-clockwise tangent there, the same for every ego that sees it:
+  // with_polar() fills them once per vehicle and step; circular_nlfc computes
+  // them itself (the same values) where `polar` is false
+  bool polar = false;
+  double rf = 0.0;     // norm of (xf, yf)
+  double phif = 0.0;   // atan2(yf, xf)
+  double sin_s = 0.0;  // sin(wrap_pi(theta - (phif + pi/2)))
 };
+
+// `nb` with its polar part filled
+NeighborObs with_polar(NeighborObs nb);
 
 struct NlfcOutput {
   double F = 0.0;        // m/s^2, before limits

@@ -37,21 +37,28 @@ int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]) {
   return 2;
 }
 
-bool ring_cross_point(Vec2 front_i, double s_i, Vec2 front_j, double s_j, Vec2& out) {
-  // u = ln r falls by k = tan(s) per radian of counter-clockwise travel
-  const double ki = std::tan(s_i);
-  const double kj = std::tan(s_j);
+namespace {
+
+// ring_cross_point from each front's k = tan(s), u = ln r and polar angle
+bool ring_cross_at(double ki, double ui, double phi_i, double kj, double uj, double phi_j,
+                   Vec2& out) {
   if (std::abs(ki - kj) < 1e-9) return false;  // parallel in (phi, ln r): concentric or alike
-  const double ui = std::log(norm(front_i));
-  const double uj = std::log(norm(front_j));
-  const double phi_i = std::atan2(front_i.y, front_i.x);
-  const double dj = wrap_pi(std::atan2(front_j.y, front_j.x) - phi_i);  // j's start, from i's
+  const double dj = wrap_pi(phi_j - phi_i);    // j's start, from i's
   // ui - ki a = uj - kj (a - dj)
   const double a = (uj - ui + kj * dj) / (kj - ki);
   if (a < 0.0 || a < dj || a >= kPi) return false;
   const double r = std::exp(ui - ki * a);
   out = {r * std::cos(phi_i + a), r * std::sin(phi_i + a)};
   return true;
+}
+
+}  // namespace
+
+bool ring_cross_point(Vec2 front_i, double s_i, Vec2 front_j, double s_j, Vec2& out) {
+  // u = ln r falls by k = tan(s) per radian of counter-clockwise travel
+  return ring_cross_at(std::tan(s_i), std::log(norm(front_i)), std::atan2(front_i.y, front_i.x),
+                       std::tan(s_j), std::log(norm(front_j)), std::atan2(front_j.y, front_j.x),
+                       out);
 }
 
 namespace {
@@ -62,9 +69,6 @@ constexpr double kOncomingMargin = 0.15;
 constexpr double kMinTurnCurvature = 0.002;
 constexpr double kTurnBandSpeed = 2.5;  // m/s
 
-// counter-clockwise angle from a to b in [0, 2pi)
-double ccw_angle(Vec2 a, Vec2 b) { return wrap_2pi(std::atan2(b.y, b.x) - std::atan2(a.y, a.x)); }
-
 // a motion on the ring: its angle to the counter-clockwise circle through its
 // front (0 for a circular one); beyond kMaxSpiral the straight line predicts it
 constexpr double kMaxSpiral = deg2rad(85.0);
@@ -74,7 +78,10 @@ double ring_angle(const MotionObs& m) {
 }
 
 bool ahead_on_line(Vec2 from, double theta, Vec2 x) { return dot(x - from, unit(theta)) > 0.0; }
-bool ahead_on_circle(Vec2 from, Vec2 x) { return ccw_angle(from, x) < kPi; }
+// x ahead on the circle of a front whose polar angle is from_phi (ccw_angle < pi)
+bool ahead_on_circle(double from_phi, Vec2 x) {
+  return wrap_2pi(std::atan2(x.y, x.x) - from_phi) < kPi;
+}
 
 // does the ego have to give way to the obstacle at a crossing?
 bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority,
@@ -118,9 +125,8 @@ double band_distance(const Vec2 local[4], double half_width, double range) {
   return band_distance_between(local, -half_width, half_width, range);
 }
 
-// the body's corners in the frame of the straight line from `front` along `theta`
-void line_frame(Vec2 front, double theta, const Vec2 corners[4], Vec2 local[4]) {
-  const Vec2 h = unit(theta);
+// the body's corners in the frame of the straight line from `front` along h
+void line_frame(Vec2 front, Vec2 h, const Vec2 corners[4], Vec2 local[4]) {
   const Vec2 n = perp(h);
   for (int k = 0; k < 4; ++k) local[k] = {dot(corners[k] - front, h), dot(corners[k] - front, n)};
 }
@@ -142,24 +148,36 @@ double arc_band_distance(Vec2 front, Vec2 c, bool ccw, const Vec2 corners[4], do
   return band_distance(local, half_width, std::min(range, 0.5 * kPi * rf));
 }
 
+// arc_band_distance about the roundabout centre, counter-clockwise, from the
+// front's and the corners' polar coordinates (the same numbers)
+double centre_arc_band_distance(const MotionObs& ego, const MotionObs& ob, double half_width,
+                                double range) {
+  const double rf = ego.front_r;
+  Vec2 local[4];
+  for (int k = 0; k < 4; ++k)
+    local[k] = {rf * wrap_pi(ob.corner_phi[k] - ego.front_phi), rf - ob.corner_r[k]};
+  return band_distance(local, half_width, std::min(range, 0.5 * kPi * rf));
+}
+
 // Where the ego is going, as bands ahead of its front (Appendix D.C): along the
 // heading, or along its circle about the roundabout centre for circular motion,
 // and in either case also along the arc it is turning on now.
-double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
+double path_band_distance(const MotionObs& ego, const MotionObs& ob, double half_width,
                           double range) {
+  const Vec2* corners = ob.corners;
   double d = 1e18;
   if (ego.circular) {
-    d = arc_band_distance(ego.front, {0.0, 0.0}, true, corners, half_width, range);
+    d = centre_arc_band_distance(ego, ob, half_width, range);
   } else {
     Vec2 local[4];
-    line_frame(ego.front, ego.theta, corners, local);
+    line_frame(ego.front, ego.h, corners, local);
     d = band_distance(local, half_width, range);
   }
   // at low speed the steering command is no guide to the path (it swings while
   // standing): the arc is used only when moving
   if (ego.v > kTurnBandSpeed && std::abs(ego.curvature) > kMinTurnCurvature) {
     // rear-axle circle of radius 1/|curvature|; the front runs on a concentric one
-    const Vec2 c = ego.p + (1.0 / ego.curvature) * perp(unit(ego.theta));
+    const Vec2 c = ego.p + (1.0 / ego.curvature) * perp(ego.h);
     d = std::min(d,
                  arc_band_distance(ego.front, c, ego.curvature > 0.0, corners, half_width, range));
   }
@@ -173,16 +191,35 @@ double path_band_distance(const MotionObs& ego, const Vec2 corners[4], double ha
 double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
                           double range) {
   Vec2 local[4];
-  line_frame(ego.front, ego.theta_d, corners, local);
-  const double median = -dot(ego.front, perp(unit(ego.theta_d)));  // offset from the front
+  const Vec2 hd = unit(ego.theta_d);
+  line_frame(ego.front, hd, corners, local);
+  const double median = -dot(ego.front, perp(hd));  // offset from the front
   const double hi = median > 0.0 ? std::min(half_width, median) : half_width;
   return band_distance_between(local, -half_width, hi, range);
 }
 
 }  // namespace
 
-SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
-                          const VehicleParams& vp, bool ring, double outer_radius, bool rotating_priority) {
+MotionObs with_derived(MotionObs m, const VehicleParams& vp) {
+  m.h = unit(m.theta);
+  m.front_r = norm(m.front);
+  m.front_phi = std::atan2(m.front.y, m.front.x);
+  m.front_log_r = std::log(m.front_r);
+  m.ring_s = ring_angle(m);
+  m.tan_ring_s = std::tan(m.ring_s);
+  body_corners({m.p, m.theta, vp.length, vp.width}, m.h, m.corners);
+  for (int k = 0; k < 4; ++k) {
+    m.corner_r[k] = norm(m.corners[k]);
+    m.corner_phi[k] = std::atan2(m.corners[k].y, m.corners[k].x);
+  }
+  m.derived = true;
+  return m;
+}
+
+SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs> obstacles,
+                          const SafetyParams& sp, const VehicleParams& vp, bool ring,
+                          double outer_radius, bool rotating_priority) {
+  const MotionObs ego = ego_given.derived ? ego_given : with_derived(ego_given, vp);
   SafetyResult res;
   const double D0 = ring ? sp.D0_circular : sp.D0_straight;
   const double D1 = ring ? sp.D1_circular : sp.D1_straight;
@@ -209,23 +246,26 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
       target_speed = speed;
     }
   };
-  const double s_ego = ring_angle(ego);
+  const double s_ego = ego.ring_s;
   const bool ego_spiral = sp.ring_spirals && ego.on_ring && std::abs(s_ego) < kMaxSpiral;
-  for (const MotionObs& ob : obstacles) {
-    const Vec2 rel = ob.p - ego.p;
+  MotionObs filled;  // an obstacle given without its derived part
+  for (const MotionObs& ob_given : obstacles) {
+    const Vec2 rel = ob_given.p - ego.p;
     if (norm_at_least(rel, d_leader)) continue;
+    const MotionObs& ob = ob_given.derived ? ob_given : (filled = with_derived(ob_given, vp));
     const bool crossings = norm_less(rel, d_th);
     // (ii) a possible cross-point of the two predicted paths
     Vec2 cand[2];
     int nc = 0;
     if (!crossings) {
       // beyond the crossing vicinity: only a leader can matter
-    } else if (const double s_ob = ego_spiral && ob.on_ring ? ring_angle(ob) : kPi;
+    } else if (const double s_ob = ego_spiral && ob.on_ring ? ob.ring_s : kPi;
                std::abs(s_ob) < kMaxSpiral) {
       // both on the ring: spirals and circles (D34)
       Vec2 x;
       // exiting paths meet up to a body length into the mouth
-      if (ring_cross_point(ego.front, s_ego, ob.front, s_ob, x) &&
+      if (ring_cross_at(ego.tan_ring_s, ego.front_log_r, ego.front_phi, ob.tan_ring_s,
+                        ob.front_log_r, ob.front_phi, x) &&
           norm(x) <= outer_radius + vp.length)
         cand[nc++] = x;
     } else if (!ego.circular && !ob.circular) {
@@ -235,14 +275,14 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
         cand[nc++] = x;
     } else if (ego.circular && !ob.circular) {
       Vec2 roots[2];
-      const int n = circle_line_crossings(norm(ego.front), ob.front, ob.theta_d, roots);
+      const int n = circle_line_crossings(ego.front_r, ob.front, ob.theta_d, roots);
       for (int k = 0; k < n; ++k)
-        if (ahead_on_circle(ego.front, roots[k]) && ahead_on_line(ob.front, ob.theta_d, roots[k])) cand[nc++] = roots[k];
+        if (ahead_on_circle(ego.front_phi, roots[k]) && ahead_on_line(ob.front, ob.theta_d, roots[k])) cand[nc++] = roots[k];
     } else if (!ego.circular && ob.circular) {
       Vec2 roots[2];
-      const int n = circle_line_crossings(norm(ob.front), ego.front, ego.theta_d, roots);
+      const int n = circle_line_crossings(ob.front_r, ego.front, ego.theta_d, roots);
       for (int k = 0; k < n; ++k)
-        if (ahead_on_line(ego.front, ego.theta_d, roots[k]) && ahead_on_circle(ob.front, roots[k])) cand[nc++] = roots[k];
+        if (ahead_on_line(ego.front, ego.theta_d, roots[k]) && ahead_on_circle(ob.front_phi, roots[k])) cand[nc++] = roots[k];
     }
     for (int k = 0; k < nc; ++k) {
       const double d_ego = norm(cand[k] - ego.front);
@@ -256,15 +296,14 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
     // (skewed motion) or along the ego's circle (circular motion). D_o is the
     // path distance from the ego's front to the nearest point of that part
     // (decisions.md D15).
-    Vec2 corners[4];
-    body_corners({ob.p, ob.theta, vp.length, vp.width}, corners);
+    const Vec2* corners = ob.corners;
     // an oncoming body (e.g. in the other half of a branch) counts only inside the
     // ego's own width: its path is handled as a crossing (decisions.md D15)
     const bool oncoming = std::cos(ob.theta - ego.theta) <= 0.0;
     const double half_band = oncoming ? 0.5 * vp.width + kOncomingMargin : 0.5 * lateral_gate;
     const double d_band = oncoming && ego.leaving && sp.leaver_axis_band
                               ? axis_band_distance(ego, corners, half_band, d_leader)
-                              : path_band_distance(ego, corners, half_band, d_leader);
+                              : path_band_distance(ego, ob, half_band, d_leader);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);

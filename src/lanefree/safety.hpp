@@ -32,7 +32,22 @@ struct MotionObs {
   int held_by = -1;    // id of the vehicle its F was lowered for in the last step (any conflict)
   // 1/m, of the rear-axle path under the last steering command: tan(delta) / sigma
   double curvature = 0.0;
+  // derived once per vehicle and step by with_derived() (the sense stage): the
+  // same values that safety_limit computes on the spot where `derived` is false
+  bool derived = false;
+  Vec2 h;                    // unit(theta)
+  double front_r = 0.0;      // norm(front)
+  double front_phi = 0.0;    // atan2(front.y, front.x)
+  double front_log_r = 0.0;  // log(front_r)
+  double ring_s = 0.0;       // angle to the counter-clockwise circle through the front (0: circular)
+  double tan_ring_s = 0.0;   // tan(ring_s)
+  Vec2 corners[4];           // of the body at p (body_corners)
+  double corner_r[4] = {0.0, 0.0, 0.0, 0.0};    // their norms
+  double corner_phi[4] = {0.0, 0.0, 0.0, 0.0};  // and polar angles
 };
+
+// `m` with its derived part filled, for a body of vp.length x vp.width
+MotionObs with_derived(MotionObs m, const VehicleParams& vp);
 
 enum class ConflictKind { None, CrossPoint, Leader };
 

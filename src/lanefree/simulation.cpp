@@ -415,6 +415,7 @@ void Simulation::control(std::vector<Row>& rows) {
 
   // sense (1): every vehicle's desired orientation and motion class, from one snapshot
   std::vector<MotionObs> motion(n);
+  std::vector<NeighborObs> seen(n);  // each vehicle as its neighbours see it (weight 1)
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
   constexpr double kActualSkew = deg2rad(30.0);  // D34
@@ -465,6 +466,14 @@ void Simulation::control(std::vector<Row>& rows) {
       mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
       mo.circular = false;
     }
+    // what the safety controller and the NLFC of every neighbour use of it, once
+    mo = with_derived(mo, vp);
+    NeighborObs nb;
+    nb.xf = mo.front.x;
+    nb.yf = mo.front.y;
+    nb.theta = state_.theta[i];
+    nb.v = state_.v[i];
+    seen[i] = with_polar(nb);
   });
   // sense (2): density of the ring sector ahead of each entrance, for (20)
   std::vector<double> rho_sec(m.sectors.size(), 0.0);
@@ -504,11 +513,7 @@ void Simulation::control(std::vector<Row>& rows) {
       if (j == i) continue;
       const Vec2 pj{state_.x[j], state_.y[j]};
       if (norm_at_most(motion[j].front - fi, m.interaction_cutoff)) {
-        NeighborObs nb;
-        nb.xf = motion[j].front.x;
-        nb.yf = motion[j].front.y;
-        nb.theta = state_.theta[j];
-        nb.v = state_.v[j];
+        NeighborObs nb = seen[j];
         // entering priority: rotating vehicles see entering ones with an amplified potential
         if (P.policy.entering_priority && motion[j].entering && !motion[i].entering)
           nb.weight = P.policy.entering_factor;

@@ -38,15 +38,31 @@ void SpatialGrid::query(double px, double py, double radius, std::vector<int>& o
   const int cx0 = cell_of(px - radius), cx1 = cell_of(px + radius);
   const int cy0 = cell_of(py - radius), cy1 = cell_of(py + radius);
   const double r2 = radius * radius;
+  const std::vector<double>& xs = *x_;
+  const std::vector<double>& ys = *y_;
+  auto within = [&](size_t i) {
+    const double dx = xs[i] - px;
+    const double dy = ys[i] - py;
+    return dx * dx + dy * dy <= r2;
+  };
+  // the cells of one grid row from cx0 to cx1 are consecutive in the CSR layout:
+  // their points are one range of items_
+  size_t candidates = 0;
+  for (int cy = cy0; cy <= cy1; ++cy)
+    candidates += static_cast<size_t>(start_[static_cast<size_t>(cy * n_ + cx1 + 1)] -
+                                      start_[static_cast<size_t>(cy * n_ + cx0)]);
+  // a disk that holds most points: every point in index order, the same set
+  // already sorted (no per-cell walk, no sort)
+  if (2 * candidates >= items_.size()) {
+    for (size_t i = 0; i < xs.size(); ++i)
+      if (within(i)) out.push_back(static_cast<int>(i));
+    return;
+  }
   for (int cy = cy0; cy <= cy1; ++cy) {
-    for (int cx = cx0; cx <= cx1; ++cx) {
-      const size_t c = static_cast<size_t>(cy * n_ + cx);
-      for (int k = start_[c]; k < start_[c + 1]; ++k) {
-        const int i = items_[static_cast<size_t>(k)];
-        const double dx = (*x_)[static_cast<size_t>(i)] - px;
-        const double dy = (*y_)[static_cast<size_t>(i)] - py;
-        if (dx * dx + dy * dy <= r2) out.push_back(i);
-      }
+    const int end = start_[static_cast<size_t>(cy * n_ + cx1 + 1)];
+    for (int k = start_[static_cast<size_t>(cy * n_ + cx0)]; k < end; ++k) {
+      const int i = items_[static_cast<size_t>(k)];
+      if (within(static_cast<size_t>(i))) out.push_back(i);
     }
   }
   std::sort(out.begin(), out.end());
