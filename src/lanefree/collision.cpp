@@ -26,7 +26,7 @@ Interval project(const Vec2 corners[4], Vec2 axis) {
 // smallest interval overlap over those axes (negative or small when separated).
 // unlike the vertex-in-rectangle test of appendix a, this also sees two
 // bodies crossing like a plus sign (decisions.md D2)
-double min_axis_overlap(const Body& a, const Body& b) {
+double min_axis_overlap(const Body& a, Vec2 ha, const Body& b, Vec2 hb) {
   // shift to the midpoint of the reference points: keeps the numbers small far
   // from the origin, and a + b is commutative so the result is symmetric
   const Vec2 o = 0.5 * (a.p + b.p);
@@ -34,9 +34,6 @@ double min_axis_overlap(const Body& a, const Body& b) {
   Body rb = b;
   ra.p = a.p - o;
   rb.p = b.p - o;
-  // each heading's cosine and sine once: the same values as unit() each time
-  const Vec2 ha = unit(a.theta);
-  const Vec2 hb = unit(b.theta);
   Vec2 ca[4];
   Vec2 cb[4];
   body_corners(ra, ha, ca);
@@ -61,8 +58,17 @@ double no_collision_distance(double length, double width) {
   return std::sqrt(4.0 * length * length + width * width);  // (39)
 }
 
+// each heading's cosine and sine once: the same values as unit() each time
+double min_axis_overlap(const Body& a, const Body& b) {
+  return min_axis_overlap(a, unit(a.theta), b, unit(b.theta));
+}
+
 bool bodies_overlap(const Body& a, const Body& b) {
   return min_axis_overlap(a, b) > kContactTolerance;
+}
+
+bool bodies_overlap(const Body& a, Vec2 ha, const Body& b, Vec2 hb) {
+  return min_axis_overlap(a, ha, b, hb) > kContactTolerance;
 }
 
 double overlap_depth(const Body& a, const Body& b) {

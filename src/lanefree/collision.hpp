@@ -17,6 +17,8 @@ double no_collision_distance(double length, double width);
 // exact separating-axis test on the two oriented rectangles; true only for a
 // strictly positive overlap (more than kContactTolerance on every axis)
 bool bodies_overlap(const Body& a, const Body& b);
+// the same with each body's unit(theta) given (ha, hb)
+bool bodies_overlap(const Body& a, Vec2 ha, const Body& b, Vec2 hb);
 
 // minimum penetration depth over the separating axes (m); 0 if not overlapping.
 // symmetric in a and b

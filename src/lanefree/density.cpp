@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace lanefree {
 
@@ -14,10 +15,8 @@ double polygon_area(const Vec2* poly, int n) {
 
 namespace {
 
-// the area of b inside the rectangle whose counter-clockwise corners are ca
-double overlap_area_with(const Vec2 ca[4], const Body& b) {
-  Vec2 cb[4];
-  body_corners(b, cb);
+// the area of the body with corners cb inside the rectangle whose counter-clockwise corners are ca
+double overlap_area_with(const Vec2 ca[4], const Vec2 cb[4]) {
   Vec2 buf1[16], buf2[16];
   int n = 4;
   for (int i = 0; i < 4; ++i) buf1[i] = cb[i];
@@ -37,7 +36,9 @@ double overlap_area_with(const Vec2 ca[4], const Body& b) {
 double rectangle_overlap_area(const Body& a, const Body& b) {
   Vec2 ca[4];
   body_corners(a, ca);  // counter-clockwise
-  return overlap_area_with(ca, b);
+  Vec2 cb[4];
+  body_corners(b, cb);
+  return overlap_area_with(ca, cb);
 }
 
 Body density_rectangle(Vec2 p, double theta, double vehicle_length, const DensityParams& dp) {
@@ -50,7 +51,8 @@ Body density_rectangle(Vec2 p, double theta, double vehicle_length, const Densit
   return r;
 }
 
-double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g, double road_sample) {
+double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g, double road_sample,
+                     std::span<const Quad> corners) {
   double covered = 0.0;
   Vec2 ca[4];
   body_corners(rect, ca);  // counter-clockwise
@@ -60,13 +62,20 @@ double local_density(const Body& rect, std::span<const Body> others, const Round
   const Vec2 rh = unit(rect.theta);
   const Vec2 rn = perp(rh);
   constexpr double kMargin = 1e-3;  // m, far above the rounding of the clipping
-  for (const Body& o : others) {
+  for (size_t k = 0; k < others.size(); ++k) {
+    const Body& o = others[k];
     const double reach = std::sqrt(o.length * o.length + 0.25 * o.width * o.width) + kMargin;
     const Vec2 rel = o.p - rect.p;
     const double l = dot(rel, rh);
     const double w = dot(rel, rn);
     if (l < -reach || l > rect.length + reach || std::abs(w) > 0.5 * rect.width + reach) continue;
-    covered += overlap_area_with(ca, o);
+    if (k < corners.size()) {
+      covered += overlap_area_with(ca, corners[k].c);
+    } else {
+      Vec2 cb[4];
+      body_corners(o, cb);
+      covered += overlap_area_with(ca, cb);
+    }
   }
   if (covered <= 0.0) return 0.0;
   // on-road share of the rectangle, by sampling cell centres
@@ -74,12 +83,16 @@ double local_density(const Body& rect, std::span<const Body> others, const Round
   const int nw = std::max(1, static_cast<int>(std::round(rect.width / road_sample)));
   const Vec2 h = unit(rect.theta);
   const Vec2 n = perp(h);
+  // only the branches that the rectangle meets can hold a sample (1 mm: far
+  // above the rounding of a sample point against the corners)
+  const std::uint64_t near_branches = g.branches_meeting(ca, 4, kMargin);
   int on = 0;
   for (int i = 0; i < nl; ++i) {
+    const double l = (i + 0.5) * rect.length / nl;
+    const Vec2 along = rect.p + l * h;  // the sample is rect.p + l h + w n, summed in that order
     for (int j = 0; j < nw; ++j) {
-      const double l = (i + 0.5) * rect.length / nl;
       const double w = (j + 0.5) * rect.width / nw - 0.5 * rect.width;
-      if (g.on_road(rect.p + l * h + w * n)) ++on;
+      if (g.on_road_among(along + w * n, near_branches)) ++on;
     }
   }
   const double road_area = rect.length * rect.width * on / (nl * nw);

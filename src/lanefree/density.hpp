@@ -20,9 +20,10 @@ Body density_rectangle(Vec2 p, double theta, double vehicle_length, const Densit
 
 // rho in [0, 1]: the share of the rectangle's on-road area covered by the other
 // vehicles' bodies (partial areas counted). The on-road area is measured on a
-// grid of sample points spaced `road_sample` metres.
+// grid of sample points spaced `road_sample` metres. `corners`, where given,
+// holds each of `others`' body_corners (the same numbers, computed once).
 double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g,
-                     double road_sample = 2.0);
+                     double road_sample = 2.0, std::span<const Quad> corners = {});
 
 // (18) rho_max = sigma w / ((sigma + sigma_safety)(w + w_safety))
 double max_density(const VehicleParams& vp, const DensityParams& dp);

@@ -71,16 +71,20 @@ double turn_braking_bound(double v, double v_turn, double distance, double decel
 // the line of the neighbour's side that faces the ego, offset by w/2 + margin
 
 void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Body> bodies, const VehicleParams& vp,
-                         const BoundaryParams& bp) {
+                         const BoundaryParams& bp, std::span<const Quad> corners) {
   const Vec2 p{ego.x, ego.y};
   const Vec2 h = unit(ego.theta);
   const Vec2 hn = perp(h);
   const double half = 0.5 * vp.width;
-  for (const Body& b : bodies) {
+  for (size_t k = 0; k < bodies.size(); ++k) {
+    const Body& b = bodies[k];
     if (set.full()) return;
     if (norm_greater(b.p - p, 2.0 * vp.length + 6.0)) continue;
     Vec2 c[4];
-    body_corners(b, c);
+    if (k < corners.size())
+      std::copy(corners[k].c, corners[k].c + 4, c);
+    else
+      body_corners(b, c);
     double lmin = 1e9, lmax = -1e9, emin = 1e9, emax = -1e9;
     for (const Vec2& q : c) {
       const Vec2 rel = q - p;
@@ -168,7 +172,7 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   double v_star = P.speed.v_star;
   if (!sn.bodies.empty()) {
     const Body rect = density_rectangle(p, ego.obs.theta, vp.length, P.density);
-    const double rho = local_density(rect, sn.bodies, g);
+    const double rho = local_density(rect, sn.bodies, g, 2.0, sn.corners);
     v_star = ring ? adaptive_speed_ring(v_star, norm(p), rho, m.rho_max, P.density)
                   : adaptive_speed_branch(v_star, rho, m.rho_max, P.density);
   }
@@ -272,7 +276,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
   BoundarySet set =
       boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping, ego.planned_lap);
-  if (P.boundary.side_neighbours) add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary);
+  if (P.boundary.side_neighbours)
+    add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary, sn.corners);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);
   double c = nl.tan_delta / vp.length;
   if (c < cb.lo || c > cb.hi) d.boundary_active = true;

@@ -58,6 +58,7 @@ struct Senses {
   std::span<const NeighborObs> neighbors;  // within the interaction cut-off
   std::span<const MotionObs> obstacles;    // candidates for the safety controller
   std::span<const Body> bodies;            // for the local density
+  std::span<const Quad> corners;           // body_corners of each of `bodies`, or empty
 };
 
 // The command of one vehicle: adaptive desired speed (17)-(20), the phase's NLFC
@@ -86,7 +87,9 @@ double turn_braking_bound(double v, double v_turn, double distance, double decel
 
 // Vehicles beside the ego become side boundaries for its boundary controllers
 // (a lateral complement of the longitudinal safety controller, decisions.md D16).
+// `corners`, where given, holds body_corners of each of `bodies`.
 void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Body> bodies,
-                         const VehicleParams& vp, const BoundaryParams& bp);
+                         const VehicleParams& vp, const BoundaryParams& bp,
+                         std::span<const Quad> corners = {});
 
 }  // namespace lanefree

@@ -1,6 +1,7 @@
 #include "lanefree/geometry.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <cmath>
 #include <numeric>
@@ -77,9 +78,7 @@ Roundabout::Roundabout(const GeometryDef& def) : r_in_(def.inner_radius), r_out_
 int Roundabout::branch_at(Vec2 p) const {
   if (dot(p, p) <= r_out_ * r_out_) return -1;
   for (size_t k = 0; k < branches_.size(); ++k) {
-    const Branch& b = branches_[k];
-    const double lat = b.lateral(p);
-    if (b.along(p) > 0.0 && lat >= -b.exit_width && lat <= b.entry_width) return static_cast<int>(k);
+    if (branches_[k].strip_holds(p)) return static_cast<int>(k);
   }
   return -1;
 }
@@ -89,6 +88,33 @@ bool Roundabout::on_road(Vec2 p) const {
   if (r2 < r_in_ * r_in_) return false;
   if (r2 <= r_out_ * r_out_) return true;
   return branch_at(p) >= 0;
+}
+
+std::uint64_t Roundabout::branches_meeting(const Vec2* poly, int n, double margin) const {
+  if (branches_.size() > 64) return ~std::uint64_t{0};
+  std::uint64_t mask = 0;
+  for (size_t k = 0; k < branches_.size(); ++k) {
+    const Branch& b = branches_[k];
+    bool behind = true, right = true, left = true;  // every corner beyond that edge
+    for (int i = 0; i < n; ++i) {
+      const double lat = b.lateral(poly[i]);
+      behind = behind && b.along(poly[i]) < -margin;
+      right = right && lat < -b.exit_width - margin;
+      left = left && lat > b.entry_width + margin;
+    }
+    if (!behind && !right && !left) mask |= std::uint64_t{1} << k;
+  }
+  return mask;
+}
+
+bool Roundabout::on_road_among(Vec2 p, std::uint64_t mask) const {
+  const double r2 = dot(p, p);
+  if (r2 < r_in_ * r_in_) return false;
+  if (r2 <= r_out_ * r_out_) return true;
+  if (branches_.size() > 64) return branch_at(p) >= 0;
+  for (std::uint64_t m = mask; m != 0; m &= m - 1)
+    if (branches_[static_cast<size_t>(std::countr_zero(m))].strip_holds(p)) return true;
+  return false;
 }
 
 double point_polygon_distance(Vec2 q, const Vec2* poly, int n) {

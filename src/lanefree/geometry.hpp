@@ -7,6 +7,7 @@
 // exit half on the clockwise side (-exit_width <= p.n <= 0).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ struct Branch {
 
   double along(Vec2 p) const { return dot(p, a); }
   double lateral(Vec2 p) const { return dot(p, n); }
+  // p in the branch's strip: ahead of the centre, between the two sides
+  bool strip_holds(Vec2 p) const {
+    const double lat = lateral(p);
+    return along(p) > 0.0 && lat >= -exit_width && lat <= entry_width;
+  }
 };
 
 // (4) polar coordinates of a pose; s is the deviation from the circular angle
@@ -63,6 +69,14 @@ class Roundabout {
   int branch_at(Vec2 p) const;
   // Point on the drivable area: ring or a branch strip (strips are open at their far end).
   bool on_road(Vec2 p) const;
+  // The branches whose strip may hold a point of the convex polygon `poly`: a bit
+  // per branch, clear where every corner lies beyond one of the strip's edges
+  // (the line through the centre or a side) by more than `margin`; all bits set
+  // with more than 64 branches.
+  std::uint64_t branches_meeting(const Vec2* poly, int n, double margin) const;
+  // on_road(p) with only the branches of `mask` tried off the ring: the same
+  // answer for every p of the polygon behind the mask (within its margin)
+  bool on_road_among(Vec2 p, std::uint64_t mask) const;
   // Exact test that the whole body lies on the drivable area, the body shrunk by
   // `tolerance` on every side first (tolerance = 0: exact).
   bool body_on_road(const Body& b, double tolerance = 0.0) const;

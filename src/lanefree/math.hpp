@@ -80,9 +80,11 @@ struct Body {
 };
 
 // the body grown by `c` on every side (same heading, same centre)
-inline Body grown_body(const Body& b, double c) {
-  return {b.p - c * unit(b.theta), b.theta, b.length + 2.0 * c, b.width + 2.0 * c};
+// h is unit(b.theta), where the caller has it already
+inline Body grown_body(const Body& b, Vec2 h, double c) {
+  return {b.p - c * h, b.theta, b.length + 2.0 * c, b.width + 2.0 * c};
 }
+inline Body grown_body(const Body& b, double c) { return grown_body(b, unit(b.theta), c); }
 
 // corners in counter-clockwise order: rear-right, front-right, front-left, rear-left;
 // h is unit(b.theta), where the caller has it already
@@ -95,5 +97,10 @@ inline void body_corners(const Body& b, Vec2 h, Vec2 out[4]) {
   out[3] = b.p + hw * n;
 }
 inline void body_corners(const Body& b, Vec2 out[4]) { body_corners(b, unit(b.theta), out); }
+
+// a body's corners, as body_corners gives them
+struct Quad {
+  Vec2 c[4];
+};
 
 }  // namespace lanefree

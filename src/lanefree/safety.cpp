@@ -378,17 +378,27 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
 
 namespace {
 
+// one body of a path with its unit(theta), computed once
+struct PathBody {
+  Body b;
+  Vec2 h;
+};
+
 // the bodies of a vehicle that applies `first` for one step, then brakes at
 // F_min with steering `delta_after` until it stands: steps 1.., never empty
 // (the last one stands for all later steps)
 void roll_to_rest(VehicleState s, Control first, double delta_after, const VehicleParams& vp,
-                  double dt, std::vector<Body>& out) {
+                  double dt, std::vector<PathBody>& out) {
   out.clear();
+  auto add = [&] {
+    out.push_back({{{s.x, s.y}, s.theta, vp.length, vp.width}, unit(s.theta)});
+  };
   s = step_exact(s, first, vp.length, dt, nullptr);
-  out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+  add();
+  const double k = curvature_from_steering(delta_after, vp.length);
   while (s.v > 0.0) {
-    s = step_exact(s, {vp.F_min, delta_after}, vp.length, dt, nullptr);
-    out.push_back({{s.x, s.y}, s.theta, vp.length, vp.width});
+    s = step_exact_curvature(s, vp.F_min, k, dt, nullptr);
+    add();
   }
 }
 
@@ -397,11 +407,11 @@ void roll_to_rest(VehicleState s, Control first, double delta_after, const Vehic
 bool creep_touches(const VehicleState& s0, Control first, const VehicleParams& vp, double dt,
                    std::span<const Body> others) {
   const Body now{{s0.x, s0.y}, s0.theta, vp.length, vp.width};
-  std::vector<Body> path;
+  std::vector<PathBody> path;
   roll_to_rest(s0, first, first.delta, vp, dt, path);
-  for (const Body& body : path)
+  for (const PathBody& body : path)
     for (const Body& o : others)
-      if (!bodies_overlap(now, o) && bodies_overlap(body, o)) return true;
+      if (!bodies_overlap(now, o) && bodies_overlap(body.b, o)) return true;
   return false;
 }
 
@@ -445,33 +455,35 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
   const double brake = vp.F_min;
   // paths (roll_to_rest), rolled when first needed: empty = not rolled yet
-  std::vector<std::vector<Body>> braking(n), commit(n);
-  auto brake_with = [&](size_t i, double delta, std::vector<Body>& out) {
+  using Path = std::vector<PathBody>;
+  std::vector<Path> braking(n), commit(n);
+  auto brake_with = [&](size_t i, double delta, Path& out) {
     roll_to_rest(states[i], {brake, delta}, delta, vp, dt, out);
   };
-  auto braking_of = [&](size_t i) -> const std::vector<Body>& {
+  auto braking_of = [&](size_t i) -> const Path& {
     if (braking[i].empty()) brake_with(i, wheels[i], braking[i]);
     return braking[i];
   };
-  auto commit_of = [&](size_t i) -> const std::vector<Body>& {
+  auto commit_of = [&](size_t i) -> const Path& {
     if (commit[i].empty())
       roll_to_rest(states[i], commands[i], commands[i].delta, vp, dt, commit[i]);
     return commit[i];
   };
-  auto at = [](const std::vector<Body>& p, size_t k) -> const Body& {
+  auto at = [](const Path& p, size_t k) -> const PathBody& {
     return p[std::min(k, p.size() - 1)];
   };
+
   // beyond this distance between reference points two bodies cannot meet with clearance
   const double touch = no_collision_distance(vp.length, vp.width) + 2.0 * clearance;
   // the first step at which two paths come within c of each other, or npos
   constexpr size_t npos = static_cast<size_t>(-1);
-  auto first_meet = [&](const std::vector<Body>& a, const std::vector<Body>& b, double c) {
+  auto first_meet = [&](const Path& a, const Path& b, double c) {
     const size_t len = std::max(a.size(), b.size());
     for (size_t k = 0; k < len; ++k) {
-      const Body& ba = at(a, k);
-      const Body& bb = at(b, k);
-      if (norm_at_least(ba.p - bb.p, touch)) continue;
-      if (bodies_overlap(grown_body(ba, c), grown_body(bb, c))) return k;
+      const PathBody& ba = at(a, k);
+      const PathBody& bb = at(b, k);
+      if (norm_at_least(ba.b.p - bb.b.p, touch)) continue;
+      if (bodies_overlap(grown_body(ba.b, ba.h, c), ba.h, grown_body(bb.b, bb.h, c), bb.h)) return k;
     }
     return npos;
   };
@@ -550,10 +562,10 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       }
     }
   };
-  auto first_block = [&](size_t i, const std::vector<Body>& mine) {
+  auto first_block = [&](size_t i, const Path& mine) {
     size_t first = npos;
     for (size_t j : others) {
-      const std::vector<Body>& theirs = hit[j] >= 0 ? braking_of(j) : commit_of(j);
+      const Path& theirs = hit[j] >= 0 ? braking_of(j) : commit_of(j);
       first = std::min(first, first_meet(mine, theirs, clear_of(i, j)));
     }
     return first;
@@ -566,7 +578,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
     if (max_lateral_accel > 0.0 && states[i].v > 0.0)
       dmax = std::min(dmax, std::atan(max_lateral_accel * vp.length / (states[i].v * states[i].v)));
     const double tries[5] = {commands[i].delta, wheels[i], 0.0, -dmax, dmax};
-    std::vector<Body> alt;
+    Path alt;
     int pick = -1;
     int slack_first = -1;
     Latest on_road, excursion;
@@ -576,7 +588,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       brake_with(i, tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
-        for (const Body& b : alt) depth = std::max(depth, offroad_depth(b));
+        for (const PathBody& b : alt) depth = std::max(depth, offroad_depth(b.b));
       const size_t meets = first_block(i, alt);
       meets_at[t] = meets;
       depth_at[t] = depth;

@@ -496,6 +496,7 @@ void Simulation::control(std::vector<Row>& rows) {
     std::vector<NeighborObs>& neighbors = sc.neighbors;
     std::vector<MotionObs>& obstacles = sc.obstacles;
     std::vector<Body>& bodies = sc.bodies;
+    std::vector<Quad>& corners = sc.corners;
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
     // the safety controller's vicinity (it keeps leaders out to D_s + 2 sigma + 2 m)
@@ -507,6 +508,7 @@ void Simulation::control(std::vector<Row>& rows) {
     neighbors.clear();
     obstacles.clear();
     bodies.clear();
+    corners.clear();
     const Vec2 fi = motion[i].front;
     for (int jj : near) {
       const size_t j = static_cast<size_t>(jj);
@@ -521,8 +523,11 @@ void Simulation::control(std::vector<Row>& rows) {
       }
       const Vec2 rel = pj - motion[i].p;
       if (j != ignore && norm_less(rel, d_th)) obstacles.push_back(motion[j]);
-      if (norm_less(rel, density_reach))
+      if (norm_less(rel, density_reach)) {
         bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
+        corners.push_back({{motion[j].corners[0], motion[j].corners[1], motion[j].corners[2],
+                            motion[j].corners[3]}});
+      }
     }
     EgoContext ego{{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]},
                    state_.phase[i],
@@ -537,7 +542,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    state_.line_lifted[i] != 0,
                    motion[i],
                    t.on_planned_lap()};
-    Decision d = decide(m, ego, {neighbors, obstacles, bodies});
+    Decision d = decide(m, ego, {neighbors, obstacles, bodies, corners});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
     const double F_cap = (vp.v_max - state_.v[i]) / dt;
     if (d.F > F_cap) {

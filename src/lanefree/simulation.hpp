@@ -252,6 +252,7 @@ class Simulation {
     std::vector<NeighborObs> neighbors;
     std::vector<MotionObs> obstacles;
     std::vector<Body> bodies;
+    std::vector<Quad> corners;  // of `bodies`
   };
   std::vector<SenseScratch> scratch_;  // one per worker
   std::unique_ptr<WorkerPool> pool_;

@@ -24,6 +24,9 @@ struct StepInfo {
 // speed never goes negative inside the step: braking below zero stops the
 // vehicle at t = -v/F and it stays at rest for the remainder.
 // theta is not wrapped. requires s.v >= 0, wheelbase > 0, dt >= 0.
+// step_exact with the curvature tan(delta) / wheelbase given (the same result)
+VehicleState step_exact_curvature(const VehicleState& s, double F, double k, double dt,
+                                  StepInfo* info);
 VehicleState step_exact(const VehicleState& s, Control c, double wheelbase, double dt,
                         StepInfo* info = nullptr);
 
