@@ -107,10 +107,7 @@ std::uint64_t Roundabout::branches_meeting(const Vec2* poly, int n, double margi
   return mask;
 }
 
-bool Roundabout::on_road_among(Vec2 p, std::uint64_t mask) const {
-  const double r2 = dot(p, p);
-  if (r2 < r_in_ * r_in_) return false;
-  if (r2 <= r_out_ * r_out_) return true;
+bool Roundabout::in_strip_among(Vec2 p, std::uint64_t mask) const {
   if (branches_.size() > 64) return branch_at(p) >= 0;
   for (std::uint64_t m = mask; m != 0; m &= m - 1)
     if (branches_[static_cast<size_t>(std::countr_zero(m))].strip_holds(p)) return true;

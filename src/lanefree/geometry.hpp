@@ -76,7 +76,12 @@ class Roundabout {
   std::uint64_t branches_meeting(const Vec2* poly, int n, double margin) const;
   // on_road(p) with only the branches of `mask` tried off the ring: the same
   // answer for every p of the polygon behind the mask (within its margin)
-  bool on_road_among(Vec2 p, std::uint64_t mask) const;
+  bool on_road_among(Vec2 p, std::uint64_t mask) const {
+    const double r2 = dot(p, p);
+    if (r2 < r_in_ * r_in_) return false;
+    if (r2 <= r_out_ * r_out_) return true;
+    return in_strip_among(p, mask);
+  }
   // Exact test that the whole body lies on the drivable area, the body shrunk by
   // `tolerance` on every side first (tolerance = 0: exact).
   bool body_on_road(const Body& b, double tolerance = 0.0) const;
@@ -86,6 +91,8 @@ class Roundabout {
   double body_offroad_depth(const Body& b) const;
 
  private:
+  // p (outside the outer circle) in the strip of a branch of `mask`
+  bool in_strip_among(Vec2 p, std::uint64_t mask) const;
   // A convex piece of the area outside the outer circle that is not road: the gap
   // between two branch mouths is split into pieces, each the intersection of two
   // half-planes {q : dot(q, n_i) >= c_i} (outside the circle is tested separately).

@@ -9,7 +9,10 @@
 //
 // std::thread rather than OpenMP: the pool is plain C++20 (mutex, condition
 // variable, atomics), so ThreadSanitizer sees every synchronisation without an
-// instrumented OpenMP runtime (decisions.md D61).
+// instrumented OpenMP runtime (decisions.md D61). A worker waiting for the next
+// job, and the caller waiting for the workers, poll for a while (50 us, yielding
+// the core at each poll) before they sleep on the condition variable: a step hands out several jobs a
+// millisecond, and a sleep and wake-up per job cost more than the job (D70).
 #pragma once
 
 #include <atomic>
@@ -48,8 +51,10 @@ class WorkerPool {
   std::mutex mutex_;
   std::condition_variable wake_;
   std::condition_variable done_;
-  std::uint64_t generation_ = 0;  // guarded by mutex_
-  int busy_ = 0;                  // workers still in the current job, guarded by mutex_
+  // a new job: generation_ moves on (written under mutex_, read by spinning
+  // workers without it); busy_ counts the workers still in the current job
+  std::atomic<std::uint64_t> generation_{0};
+  std::atomic<int> busy_{0};
   bool stop_ = false;             // guarded by mutex_
   // the current job, written under mutex_ before generation_ moves on
   const std::function<void(std::size_t, int)>* body_ = nullptr;

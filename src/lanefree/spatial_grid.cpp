@@ -38,13 +38,18 @@ void SpatialGrid::query(double px, double py, double radius, std::vector<int>& o
   const int cx0 = cell_of(px - radius), cx1 = cell_of(px + radius);
   const int cy0 = cell_of(py - radius), cy1 = cell_of(py + radius);
   const double r2 = radius * radius;
-  const std::vector<double>& xs = *x_;
-  const std::vector<double>& ys = *y_;
+  const double* xs = x_->data();
+  const double* ys = y_->data();
+  const size_t n = x_->size();
   auto within = [&](size_t i) {
     const double dx = xs[i] - px;
     const double dy = ys[i] - py;
     return dx * dx + dy * dy <= r2;
   };
+  // written through a pointer into room for every point, then cut to the count
+  out.resize(n);
+  int* found = out.data();
+  size_t count = 0;
   // the cells of one grid row from cx0 to cx1 are consecutive in the CSR layout:
   // their points are one range of items_
   size_t candidates = 0;
@@ -53,18 +58,20 @@ void SpatialGrid::query(double px, double py, double radius, std::vector<int>& o
                                       start_[static_cast<size_t>(cy * n_ + cx0)]);
   // a disk that holds most points: every point in index order, the same set
   // already sorted (no per-cell walk, no sort)
-  if (2 * candidates >= items_.size()) {
-    for (size_t i = 0; i < xs.size(); ++i)
-      if (within(i)) out.push_back(static_cast<int>(i));
+  if (2 * candidates >= n) {
+    for (size_t i = 0; i < n; ++i)
+      if (within(i)) found[count++] = static_cast<int>(i);
+    out.resize(count);
     return;
   }
   for (int cy = cy0; cy <= cy1; ++cy) {
     const int end = start_[static_cast<size_t>(cy * n_ + cx1 + 1)];
     for (int k = start_[static_cast<size_t>(cy * n_ + cx0)]; k < end; ++k) {
       const int i = items_[static_cast<size_t>(k)];
-      if (within(static_cast<size_t>(i))) out.push_back(i);
+      if (within(static_cast<size_t>(i))) found[count++] = i;
     }
   }
+  out.resize(count);
   std::sort(out.begin(), out.end());
 }
 
