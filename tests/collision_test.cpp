@@ -243,5 +243,24 @@ TEST(Collision, RandomOverlapIsConfirmedByPointSampling) {
   EXPECT_GT(checked, 200);
 }
 
+// the overlap test with the headings' unit vectors given is the same test
+TEST(Collision, GivenHeadingsGiveTheSameOverlap) {
+  std::mt19937_64 rng(70);
+  std::uniform_real_distribution<double> pos(-6.0, 6.0), th(-kPi, kPi);
+  int overlapping = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Body a{{pos(rng), pos(rng)}, th(rng), 4.2, 1.7};
+    const Body b{{pos(rng), pos(rng)}, th(rng), 4.2, 1.7};
+    const bool plain = bodies_overlap(a, b);
+    EXPECT_EQ(plain, bodies_overlap(a, unit(a.theta), b, unit(b.theta)));
+    const Body ga = grown_body(a, 0.05);
+    EXPECT_EQ(ga.p.x, grown_body(a, unit(a.theta), 0.05).p.x);
+    EXPECT_EQ(ga.p.y, grown_body(a, unit(a.theta), 0.05).p.y);
+    overlapping += plain;
+  }
+  EXPECT_GT(overlapping, 200);
+  EXPECT_LT(overlapping, 1800);
+}
+
 }  // namespace
 }  // namespace lanefree

@@ -11,6 +11,7 @@
 #include <complex>
 #include <cstdio>
 #include <functional>
+#include <random>
 #include <vector>
 
 #include "lanefree/corridor.hpp"
@@ -1006,6 +1007,72 @@ TEST(CircularNlfc, SpeedLoopWithMu1TenIsStableAtDt) {
   // without input limits the discrete loop factor is 1 - K T = 1 - (mu1 + eps/2) T = -0.005
   const RingRun run = run_ring(65.0, 0.0, 0.0, kVStar + 1.0, p.rotating, 0.1, false);
   EXPECT_NEAR(run.v[1] - kVStar, 1.0 - (p.mu1 + 0.5 * p.epsilon) * kDt, 1e-12);
+}
+
+// ------------------------------------------------- neighbours' polar part (D70)
+
+// with_polar fills what circular_nlfc would compute for the neighbour, and the
+// NLFC gives the same bits with the part given or computed on the spot
+TEST(CircularNlfc, NeighboursPolarPartGivesTheSameCommand) {
+  const CircularNlfcParams p;
+  const VehicleParams vp;
+  std::mt19937_64 rng(70);
+  std::uniform_real_distribution<double> r(50.0, 80.0), phi(-kPi, kPi), s(-0.6, 0.6),
+      v(0.0, 15.0);
+  int compared = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const EgoObs ego = on_ring(r(rng), phi(rng), s(rng), v(rng));
+    std::vector<NeighborObs> raw, filled;
+    for (int k = 0; k < 6; ++k) {
+      const Vec2 f = r(rng) * unit(phi(rng));
+      const NeighborObs nb{f.x, f.y, phi(rng), v(rng), k == 0 ? 2.0 : 1.0};
+      const NeighborObs w = with_polar(nb);
+      ASSERT_TRUE(w.polar);
+      EXPECT_EQ(w.rf, norm(f));
+      EXPECT_EQ(w.phif, std::atan2(f.y, f.x));
+      EXPECT_EQ(w.sin_s, std::sin(wrap_pi(nb.theta - (w.phif + 0.5 * kPi))));
+      raw.push_back(nb);
+      filled.push_back(w);
+    }
+    const double s_d = trial % 4 == 0 ? 0.0 : s(rng);  // the roundabout frame and the aura's
+    const NlfcOutput a =
+        circular_nlfc(ego, s_d, 0.01, kVStar, kOmegaStar, raw, p, p.rotating, vp, kDt);
+    const NlfcOutput b =
+        circular_nlfc(ego, s_d, 0.01, kVStar, kOmegaStar, filled, p, p.rotating, vp, kDt);
+    EXPECT_EQ(a.F, b.F);
+    EXPECT_EQ(a.tan_delta, b.tan_delta);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 200);
+}
+
+// the straight NLFC's neighbour terms, rotated into the skewed frame with
+// theta_d's cosine and sine taken once: the command depends only on where the
+// neighbour is in that frame, so turning the whole scene round the origin
+// (ego, neighbour and theta_d together) leaves it unchanged
+TEST(StraightNlfc, NeighbourTermsTurnWithTheSkewedFrame) {
+  const StraightNlfcParams p;
+  const VehicleParams vp;
+  auto command = [&](double turn) {
+    const double theta_d = 0.3 + turn;
+    const Vec2 ego_p = from_skewed(20.0, -2.0, theta_d);
+    const EgoObs ego{ego_p.x, ego_p.y, theta_d + 0.1, 9.0};
+    // neighbours ahead, beside and behind, given in the skewed frame
+    std::vector<NeighborObs> nb;
+    for (const Vec2 o : {Vec2{33.0, -1.0}, Vec2{27.0, 1.5}, Vec2{14.0, -2.5}}) {
+      const Vec2 f = from_skewed(o.x, o.y, theta_d);
+      nb.push_back({f.x, f.y, theta_d, 8.0, 1.0});
+    }
+    return straight_nlfc(ego, theta_d, kVStar, nb, p, p.entering, vp);
+  };
+  const NlfcOutput base = command(0.0);
+  const NlfcOutput alone = straight_nlfc({0.0, 0.0, 0.4, 9.0}, 0.3, kVStar, {}, p, p.entering, vp);
+  EXPECT_LT(base.F, alone.F);  // the leader 8 m ahead slows the ego
+  for (const double turn : {0.7, 2.0, -2.9}) {
+    const NlfcOutput turned = command(turn);
+    EXPECT_NEAR(turned.F, base.F, 1e-9);
+    EXPECT_NEAR(turned.tan_delta, base.tan_delta, 1e-9);
+  }
 }
 
 }  // namespace

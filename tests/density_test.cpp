@@ -289,5 +289,31 @@ TEST_F(DensityEtoile, EntrySectorAcrossTheZeroAngle) {
   }
 }
 
+// the others' corners given once (the sense stage, D70) give the same density
+TEST_F(DensityEtoile, GivenCornersGiveTheSameDensity) {
+  const Roundabout& g = geometry();
+  std::mt19937_64 rng(70);
+  std::uniform_real_distribution<double> r(30.0, 160.0), phi(-kPi, kPi), th(-kPi, kPi),
+      jitter(-12.0, 12.0);
+  int dense = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double a = phi(rng);
+    const Body rect = density_rectangle(r(rng) * unit(a), th(rng), vp.length, dp);
+    std::vector<Body> others;
+    std::vector<Quad> corners;
+    for (int k = 0; k < 25; ++k) {
+      const Vec2 q = rect.p + 40.0 * unit(rect.theta) + Vec2{jitter(rng), jitter(rng)};
+      others.push_back(car(q, th(rng)));
+      Quad c;
+      body_corners(others.back(), c.c);
+      corners.push_back(c);
+    }
+    const double plain = local_density(rect, others, g);
+    EXPECT_EQ(plain, local_density(rect, others, g, 2.0, corners));
+    dense += plain > 0.0;
+  }
+  EXPECT_GT(dense, 50);
+}
+
 }  // namespace
 }  // namespace lanefree

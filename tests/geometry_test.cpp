@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <string>
 #include <vector>
@@ -573,6 +575,33 @@ TEST(GeometryOtherLayouts, SingleBranch) {
   EXPECT_NEAR(g.body_offroad_depth(body_at({6.0 + 0.3 - 0.5 * kW, 120.0}, 0.5 * kPi)), 0.3, 1e-9);
   // all the way round: the gap covers ~350 deg, from 95.5 deg to 444 deg (= 84 deg)
   check_gap_everywhere(g, 97.0, 443.0);
+}
+
+// D70: the branches a convex polygon meets, and on_road with only those tried,
+// give on_road's answer at every point inside the polygon
+TEST(Geometry, OnRoadAmongTheBranchesMetIsOnRoad) {
+  const Roundabout& g = etoile();
+  std::mt19937_64 rng(70);
+  std::uniform_real_distribution<double> r(0.0, 200.0), phi(-kPi, kPi), u(0.0, 1.0);
+  int off_ring = 0, masked_out = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Body rect{r(rng) * unit(phi(rng)), phi(rng), 80.0, 10.0};
+    Vec2 c[4];
+    body_corners(rect, c);
+    const std::uint64_t mask = g.branches_meeting(c, 4, 1e-3);
+    masked_out += std::popcount(mask) < g.branch_count();
+    const Vec2 h = unit(rect.theta);
+    const Vec2 n = perp(h);
+    for (int k = 0; k < 50; ++k) {
+      const Vec2 p = rect.p + u(rng) * rect.length * h + (u(rng) - 0.5) * rect.width * n;
+      EXPECT_EQ(g.on_road_among(p, mask), g.on_road(p));
+      off_ring += dot(p, p) > g.outer_radius() * g.outer_radius();
+    }
+    // every branch tried: on_road itself
+    EXPECT_EQ(g.on_road_among(rect.p, ~std::uint64_t{0}), g.on_road(rect.p));
+  }
+  EXPECT_GT(off_ring, 5000);
+  EXPECT_GT(masked_out, 300);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -1079,6 +1080,60 @@ TEST(SafetyLimit, NoObstaclesNoLimit) {
   EXPECT_EQ(r.kind, ConflictKind::None);
   EXPECT_EQ(r.obstacle, -1);
   EXPECT_GE(r.F_s, 1e8);
+}
+
+// ----------------------------------------------- derived motion part (D70)
+
+// with_derived fills what safety_limit computes of a vehicle, and the limit
+// has the same bits with the part given (the sense stage) or computed on the spot
+TEST(SafetyLimit, DerivedPartGivesTheSameLimit) {
+  const VehicleParams vp;
+  SafetyParams sp;
+  std::mt19937_64 rng(70);
+  std::uniform_real_distribution<double> r(45.0, 90.0), phi(-kPi, kPi), dphi(-0.5, 0.5),
+      skew(-0.7, 0.7), v(0.0, 14.0), curv(-0.05, 0.05);
+  auto random_obs = [&](int id, double around) {
+    const double ph = around + dphi(rng);
+    MotionObs m = straight_obs(id, r(rng) * unit(ph), ph + 0.5 * kPi + skew(rng), v(rng), id % 3 == 0);
+    m.circular = id % 2 == 0;
+    m.on_ring = id % 5 != 0;
+    m.leaving = id % 7 == 0;
+    m.theta_d = m.theta + 0.5 * skew(rng);
+    m.curvature = curv(rng);
+    return m;
+  };
+  int bound = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    sp.ring_spirals = trial % 3 != 0;
+    const double around = phi(rng);
+    const MotionObs ego = random_obs(1000 + trial, around);
+    std::vector<MotionObs> raw, filled;
+    for (int k = 0; k < 8; ++k) {
+      raw.push_back(random_obs(k, around));
+      filled.push_back(with_derived(raw.back(), vp));
+    }
+    const MotionObs& d = filled.front();
+    EXPECT_TRUE(d.derived);
+    EXPECT_EQ(d.front_r, norm(raw.front().front));
+    EXPECT_EQ(d.front_phi, std::atan2(raw.front().front.y, raw.front().front.x));
+    Vec2 c[4];
+    body_corners({raw.front().p, raw.front().theta, vp.length, vp.width}, c);
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(d.corners[k].x, c[k].x);
+      EXPECT_EQ(d.corners[k].y, c[k].y);
+    }
+    for (const bool ring : {true, false}) {
+      const SafetyResult a = safety_limit(ego, raw, sp, vp, ring, kOuter, trial % 2 == 0);
+      const SafetyResult b =
+          safety_limit(with_derived(ego, vp), filled, sp, vp, ring, kOuter, trial % 2 == 0);
+      EXPECT_EQ(a.F_s, b.F_s);
+      EXPECT_EQ(a.D_o, b.D_o);
+      EXPECT_EQ(a.kind, b.kind);
+      EXPECT_EQ(a.obstacle, b.obstacle);
+      bound += a.kind != ConflictKind::None;
+    }
+  }
+  EXPECT_GT(bound, 100);  // the comparison covers binding limits, not only free roads
 }
 
 }  // namespace

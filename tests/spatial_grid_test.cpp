@@ -1,7 +1,8 @@
 // SpatialGrid: every query returns exactly the brute-force set of points within
 // the radius, sorted by index, for random point sets (including points outside
 // the grid's extent, clamped into border cells) and radii (including radii that
-// exceed the extent).
+// exceed the extent). Small disks take the cells' points, large ones (holding
+// half the points or more) a scan of every point: both paths are compared.
 #include "lanefree/spatial_grid.hpp"
 
 #include <gtest/gtest.h>

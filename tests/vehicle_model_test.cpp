@@ -223,5 +223,27 @@ TEST(VehicleModel, SteeringCurvatureYawRate) {
               1e-15);
 }
 
+// step_exact_curvature with tan(delta) / sigma is step_exact, bit for bit
+TEST(VehicleModel, StepWithTheCurvatureGivenIsTheSameStep) {
+  const double sigma = 4.2;
+  int stopped = 0;
+  for (double v : {0.0, 0.3, 5.0, 14.0})
+    for (double F : {-6.0, -1.0, 0.0, 2.0})
+      for (double delta : {-0.6, -0.01, 0.0, 0.2, 0.6}) {
+        const VehicleState s{3.0, -40.0, 1.3, v};
+        StepInfo a, b;
+        const VehicleState x = step_exact(s, {F, delta}, sigma, 0.1, &a);
+        const VehicleState y =
+            step_exact_curvature(s, F, curvature_from_steering(delta, sigma), 0.1, &b);
+        EXPECT_EQ(x.x, y.x);
+        EXPECT_EQ(x.y, y.y);
+        EXPECT_EQ(x.theta, y.theta);
+        EXPECT_EQ(x.v, y.v);
+        EXPECT_EQ(a.stopped_in_step, b.stopped_in_step);
+        stopped += a.stopped_in_step;
+      }
+  EXPECT_GT(stopped, 0);
+}
+
 }  // namespace
 }  // namespace lanefree

@@ -109,7 +109,10 @@ std::uint64_t Roundabout::branches_meeting(const Vec2* poly, int n, double margi
 
 bool Roundabout::in_strip_among(Vec2 p, std::uint64_t mask) const {
   if (branches_.size() > 64) return branch_at(p) >= 0;
-  for (std::uint64_t m = mask; m != 0; m &= m - 1)
+  // bits of branches that exist only
+  const std::uint64_t all =
+      branches_.size() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << branches_.size()) - 1;
+  for (std::uint64_t m = mask & all; m != 0; m &= m - 1)
     if (branches_[static_cast<size_t>(std::countr_zero(m))].strip_holds(p)) return true;
   return false;
 }
