@@ -339,7 +339,20 @@ void Simulation::audit_state() {
   std::vector<std::vector<std::uint64_t>> found(n);
   std::vector<double> depth_of(n, 0.0);
   scratch_.resize(static_cast<size_t>(pool_->threads()));
+  // one parallel loop for both: the contact search and the per-vehicle tests
+  // (each in its own slots; one barrier less per step, D70)
+  std::vector<std::uint8_t> wrong(n, 0);
   pool_->for_each(n, [&](size_t i, int worker) {
+    {
+      const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+      const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
+      state_.offroad[i] = m.geometry.body_offroad_depth(b);
+      const Corridor& c = m.corridor(t.origin, t.destination);
+      state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
+                                          t.on_planned_lap());
+      wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
+                 wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
+    }
     std::vector<int>& near = scratch_[static_cast<size_t>(worker)].near;
     const Body bi{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
     grid_.query(state_.x[i], state_.y[i], d_nc + 1e-6, near);
@@ -370,18 +383,6 @@ void Simulation::audit_state() {
   overlapping_.swap(now);
   if (!overlapping_.empty() && P.simulation.stop_on_collision) stopped_ = true;
 
-  // the per-vehicle tests on the workers, each in its own slot
-  std::vector<std::uint8_t> wrong(n, 0);
-  pool_->for_each(n, [&](size_t i, int) {
-    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
-    const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
-    state_.offroad[i] = m.geometry.body_offroad_depth(b);
-    const Corridor& c = m.corridor(t.origin, t.destination);
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
-                                        t.on_planned_lap());
-    wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
-               wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
-  });
   for (size_t i = 0; i < n; ++i) {
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const double depth = state_.offroad[i];
