@@ -7,6 +7,7 @@
 // exit half on the clockwise side (-exit_width <= p.n <= 0).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ struct Branch {
 
   double along(Vec2 p) const { return dot(p, a); }
   double lateral(Vec2 p) const { return dot(p, n); }
+  // p in the branch's strip: ahead of the centre, between the two sides
+  bool strip_holds(Vec2 p) const {
+    const double lat = lateral(p);
+    return along(p) > 0.0 && lat >= -exit_width && lat <= entry_width;
+  }
 };
 
 // (4) polar coordinates of a pose; s is the deviation from the circular angle
@@ -63,6 +69,19 @@ class Roundabout {
   int branch_at(Vec2 p) const;
   // Point on the drivable area: ring or a branch strip (strips are open at their far end).
   bool on_road(Vec2 p) const;
+  // The branches whose strip may hold a point of the convex polygon `poly`: a bit
+  // per branch, clear where every corner lies beyond one of the strip's edges
+  // (the line through the centre or a side) by more than `margin`; all bits set
+  // with more than 64 branches.
+  std::uint64_t branches_meeting(const Vec2* poly, int n, double margin) const;
+  // on_road(p) with only the branches of `mask` tried off the ring: the same
+  // answer for every p of the polygon behind the mask (within its margin)
+  bool on_road_among(Vec2 p, std::uint64_t mask) const {
+    const double r2 = dot(p, p);
+    if (r2 < r_in_ * r_in_) return false;
+    if (r2 <= r_out_ * r_out_) return true;
+    return in_strip_among(p, mask);
+  }
   // Exact test that the whole body lies on the drivable area, the body shrunk by
   // `tolerance` on every side first (tolerance = 0: exact).
   bool body_on_road(const Body& b, double tolerance = 0.0) const;
@@ -72,6 +91,8 @@ class Roundabout {
   double body_offroad_depth(const Body& b) const;
 
  private:
+  // p (outside the outer circle) in the strip of a branch of `mask`
+  bool in_strip_among(Vec2 p, std::uint64_t mask) const;
   // A convex piece of the area outside the outer circle that is not road: the gap
   // between two branch mouths is split into pieces, each the intersection of two
   // half-planes {q : dot(q, n_i) >= c_i} (outside the circle is tested separately).

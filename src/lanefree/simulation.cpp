@@ -339,7 +339,20 @@ void Simulation::audit_state() {
   std::vector<std::vector<std::uint64_t>> found(n);
   std::vector<double> depth_of(n, 0.0);
   scratch_.resize(static_cast<size_t>(pool_->threads()));
+  // one parallel loop for both: the contact search and the per-vehicle tests
+  // (each in its own slots; one barrier less per step, D70)
+  std::vector<std::uint8_t> wrong(n, 0);
   pool_->for_each(n, [&](size_t i, int worker) {
+    {
+      const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+      const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
+      state_.offroad[i] = m.geometry.body_offroad_depth(b);
+      const Corridor& c = m.corridor(t.origin, t.destination);
+      state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
+                                          t.on_planned_lap());
+      wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
+                 wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
+    }
     std::vector<int>& near = scratch_[static_cast<size_t>(worker)].near;
     const Body bi{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
     grid_.query(state_.x[i], state_.y[i], d_nc + 1e-6, near);
@@ -370,18 +383,6 @@ void Simulation::audit_state() {
   overlapping_.swap(now);
   if (!overlapping_.empty() && P.simulation.stop_on_collision) stopped_ = true;
 
-  // the per-vehicle tests on the workers, each in its own slot
-  std::vector<std::uint8_t> wrong(n, 0);
-  pool_->for_each(n, [&](size_t i, int) {
-    const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
-    const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
-    state_.offroad[i] = m.geometry.body_offroad_depth(b);
-    const Corridor& c = m.corridor(t.origin, t.destination);
-    state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
-                                        t.on_planned_lap());
-    wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
-               wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
-  });
   for (size_t i = 0; i < n; ++i) {
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const double depth = state_.offroad[i];
@@ -415,6 +416,7 @@ void Simulation::control(std::vector<Row>& rows) {
 
   // sense (1): every vehicle's desired orientation and motion class, from one snapshot
   std::vector<MotionObs> motion(n);
+  std::vector<NeighborObs> seen(n);  // each vehicle as its neighbours see it (weight 1)
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
   constexpr double kActualSkew = deg2rad(30.0);  // D34
@@ -465,6 +467,14 @@ void Simulation::control(std::vector<Row>& rows) {
       mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
       mo.circular = false;
     }
+    // what the safety controller and the NLFC of every neighbour use of it, once
+    mo = with_derived(mo, vp);
+    NeighborObs nb;
+    nb.xf = mo.front.x;
+    nb.yf = mo.front.y;
+    nb.theta = state_.theta[i];
+    nb.v = state_.v[i];
+    seen[i] = with_polar(nb);
   });
   // sense (2): density of the ring sector ahead of each entrance, for (20)
   std::vector<double> rho_sec(m.sectors.size(), 0.0);
@@ -487,6 +497,7 @@ void Simulation::control(std::vector<Row>& rows) {
     std::vector<NeighborObs>& neighbors = sc.neighbors;
     std::vector<MotionObs>& obstacles = sc.obstacles;
     std::vector<Body>& bodies = sc.bodies;
+    std::vector<Quad>& corners = sc.corners;
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const bool ring = zone_of(state_.phase[i]) == Zone::Ring;
     // the safety controller's vicinity (it keeps leaders out to D_s + 2 sigma + 2 m)
@@ -498,17 +509,14 @@ void Simulation::control(std::vector<Row>& rows) {
     neighbors.clear();
     obstacles.clear();
     bodies.clear();
+    corners.clear();
     const Vec2 fi = motion[i].front;
     for (int jj : near) {
       const size_t j = static_cast<size_t>(jj);
       if (j == i) continue;
       const Vec2 pj{state_.x[j], state_.y[j]};
       if (norm_at_most(motion[j].front - fi, m.interaction_cutoff)) {
-        NeighborObs nb;
-        nb.xf = motion[j].front.x;
-        nb.yf = motion[j].front.y;
-        nb.theta = state_.theta[j];
-        nb.v = state_.v[j];
+        NeighborObs nb = seen[j];
         // entering priority: rotating vehicles see entering ones with an amplified potential
         if (P.policy.entering_priority && motion[j].entering && !motion[i].entering)
           nb.weight = P.policy.entering_factor;
@@ -516,8 +524,11 @@ void Simulation::control(std::vector<Row>& rows) {
       }
       const Vec2 rel = pj - motion[i].p;
       if (j != ignore && norm_less(rel, d_th)) obstacles.push_back(motion[j]);
-      if (norm_less(rel, density_reach))
+      if (norm_less(rel, density_reach)) {
         bodies.push_back({pj, state_.theta[j], vp.length, vp.width});
+        corners.push_back({{motion[j].corners[0], motion[j].corners[1], motion[j].corners[2],
+                            motion[j].corners[3]}});
+      }
     }
     EgoContext ego{{state_.x[i], state_.y[i], state_.theta[i], state_.v[i]},
                    state_.phase[i],
@@ -532,7 +543,7 @@ void Simulation::control(std::vector<Row>& rows) {
                    state_.line_lifted[i] != 0,
                    motion[i],
                    t.on_planned_lap()};
-    Decision d = decide(m, ego, {neighbors, obstacles, bodies});
+    Decision d = decide(m, ego, {neighbors, obstacles, bodies, corners});
     // keep v <= v_max within the step (the NLFC guarantees it only in continuous time)
     const double F_cap = (vp.v_max - state_.v[i]) / dt;
     if (d.F > F_cap) {
