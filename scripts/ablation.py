@@ -50,6 +50,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import verify  # noqa: E402  (read_summary)
 import verify_geometries  # noqa: E402  (measure_run, generate; sets the Agg backend)
 
 RUSH = "scenarios/etoile-rush.toml"
@@ -138,19 +139,19 @@ def trips_digest(directory):
 
 
 def measure(directory):
+    # the counts as verify.py reads them (its checks and messages), the measures
+    # as make verify-geometries takes them
     m = verify_geometries.measure_run(directory)
-    with open(os.path.join(directory, "summary.json"), encoding="utf-8") as f:
-        s = json.load(f)
-    a = s["audit"]
-    d = s.get("drain") or {}
+    s = verify.read_summary(os.path.join(directory, "summary.json"))
+    d = s["drain"]
     left = int(d.get("on_network_at_end", 0)) + int(d.get("queued_at_end", 0))
     return {
-        "collisions": int(a["collision_events"]),
-        "offroad": int(a["offroad_vehicle_steps"]),
-        "wrong_way": int(a["wrong_way_vehicle_steps"]),
-        "exited": int(s["exited"]),
-        "trips": int(s["trips"]),
-        "missed": int(a["missed_exits"]),
+        "collisions": s["hard"]["collision_events"],
+        "offroad": s["hard"]["offroad_vehicle_steps"],
+        "wrong_way": s["hard"]["wrong_way_vehicle_steps"],
+        "exited": s["exited"],
+        "trips": s["trips"],
+        "missed": s["soft"]["missed_exits"],
         "ended_by": str(d.get("ended_by", "")),
         "left": left,
         "min_ring_speed": m["min_ring_speed"],
