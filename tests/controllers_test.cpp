@@ -314,6 +314,48 @@ TEST(Boundary, HeadOnApproachIsStillBounded) {
   EXPECT_TRUE(cb0.lo > c_max || cb0.hi < -c_max) << cb0.lo << " " << cb0.hi;
 }
 
+// D72: a front heading at a ring circle within 15 deg of head-on leaves it the
+// counter-clockwise way: inward at an inner circle (the island, an inner arc) by
+// turning right, outward at the outer circle by turning left, whichever side of
+// the radial the heading lies. Beyond 15 deg the sign of B decides, as printed:
+// 30 deg towards clockwise travel (inward heading turned +30 deg, outward -30 deg)
+// it is the clockwise turn
+TEST(Boundary, ARingCircleApproachedHeadOnIsLeftTheCounterClockwiseWay) {
+  const BodyOffsets off = offsets();
+  const double phi = 0.4;  // polar angle of the front
+  const Vec2 rad = unit(phi);
+  for (double tilt_deg : {-0.5, 0.5, -10.0, 10.0, 30.0}) {
+    SCOPED_TRACE(tilt_deg);
+    const double tilt = deg2rad(tilt_deg);  // > 0: rotated counter-clockwise
+    // an inner circle of 60 m, the front 2 m outside it, heading inward
+    BoundarySet inner;
+    inner.add(single(circle(Constraint::Kind::OutsideCircle, 60.0), true));
+    const double th_in = phi + kPi + tilt;
+    const Vec2 f_in = 62.0 * rad;
+    const CurvatureBounds ci =
+        boundary_bounds(obs_of(VehicleState{f_in.x - off.length * std::cos(th_in),
+                                            f_in.y - off.length * std::sin(th_in), th_in, 8.0}),
+                        inner, BoundaryParams{}, off);
+    // the outer circle of 80 m, the front 2 m inside it, heading outward
+    BoundarySet outer;
+    outer.add(single(circle(Constraint::Kind::InsideCircle, 80.0), true));
+    const double th_out = phi - tilt;
+    const Vec2 f_out = 78.0 * rad;
+    const CurvatureBounds co =
+        boundary_bounds(obs_of(VehicleState{f_out.x - off.length * std::cos(th_out),
+                                            f_out.y - off.length * std::sin(th_out), th_out, 8.0}),
+                        outer, BoundaryParams{}, off);
+    if (std::abs(tilt_deg) < 15.0) {
+      EXPECT_LT(ci.hi, 0.0);  // a right turn at the island
+      EXPECT_GT(co.lo, 0.0);  // a left turn at the outer circle
+    } else {
+      // 30 deg towards clockwise travel: the printed rule's shorter, clockwise turn
+      EXPECT_GT(ci.lo, 0.0);
+      EXPECT_LT(co.hi, 0.0);
+    }
+  }
+}
+
 TEST(Boundary, RoadCornerAheadOfTheFrontBoundsATurnTowardsIt) {
   // a road corner (an exit edge meeting the outer circle) 1.5 m ahead of the front
   // and 0.3 m outside the right side: a right turn is bounded before the corner is
@@ -861,6 +903,40 @@ TEST(CircularNlfc, TheYawRateCapStopsACorrectionAtTheDesiredDeviationWithinAStep
   const double u_free = v * free.tan_delta / vp.length - u_ff;
   EXPECT_NEAR(u_capped * dt, 0.2, 1e-9);
   EXPECT_GT(u_free * dt, 0.2 + 1e-3);
+}
+
+// D69: standing on the ring 0.05 rad outward of its desired orientation, beside
+// five neighbours heading 1.2 rad outward, a vehicle's wheels point to s_d (as
+// with no neighbour at all); as printed, (13)'s viscous term over a -> A / gap^2
+// turns them towards the neighbours. Above the steering speed floor the
+// neighbours act as printed either way
+TEST(CircularNlfc, AStandingVehiclesWheelsPointToItsDesiredOrientation) {
+  CircularNlfcParams p;
+  const VehicleParams vp = vehicle();
+  const double r = 65.0;
+  const double phi = 0.3;
+  std::vector<NeighborObs> nbs;
+  for (int k = 0; k < 5; ++k) {
+    const double ph = phi + (k - 2) * 0.06;
+    const double rr = r + (k % 2 == 0 ? 3.0 : -3.0);
+    nbs.push_back(NeighborObs{rr * std::cos(ph), rr * std::sin(ph), ph + 0.5 * kPi - 1.2, 0.0, 1.0});
+  }
+  const EgoObs standing = on_ring(r, phi, -0.05, 0.0);
+  const NlfcOutput alone = circular_nlfc(standing, 0.0, 0.0, kVStar, kOmegaStar, {}, p, p.rotating, vp, 0.1);
+  const NlfcOutput among = circular_nlfc(standing, 0.0, 0.0, kVStar, kOmegaStar, nbs, p, p.rotating, vp, 0.1);
+  EXPECT_GT(alone.tan_delta, 0.0);  // towards s_d: inward, to the left
+  EXPECT_DOUBLE_EQ(among.tan_delta, alone.tan_delta);
+  CircularNlfcParams printed = p;
+  printed.standstill_orientation = false;
+  const NlfcOutput as_printed =
+      circular_nlfc(standing, 0.0, 0.0, kVStar, kOmegaStar, nbs, printed, printed.rotating, vp, 0.1);
+  EXPECT_LT(as_printed.tan_delta, 0.0);  // towards the neighbours' orientation
+  // moving at 1 m/s the neighbours' terms act with the rule on or off
+  const EgoObs moving = on_ring(r, phi, -0.05, 1.0);
+  const double on = circular_nlfc(moving, 0.0, 0.0, kVStar, kOmegaStar, nbs, p, p.rotating, vp, 0.1).tan_delta;
+  EXPECT_DOUBLE_EQ(
+      on, circular_nlfc(moving, 0.0, 0.0, kVStar, kOmegaStar, nbs, printed, printed.rotating, vp, 0.1).tan_delta);
+  EXPECT_NE(on, circular_nlfc(moving, 0.0, 0.0, kVStar, kOmegaStar, {}, p, p.rotating, vp, 0.1).tan_delta);
 }
 
 TEST(CircularNlfc, CircularMotionAtDesiredSpeed) {

@@ -8,8 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/generator.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
+#include "lanefree/model.hpp"
 #include "lanefree/orientation.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -341,6 +343,54 @@ TEST(CorridorContains, NextBranchLoopMovesTheArcIn) {
   off.next_branch_loop = false;
   const Params& P = etoile_scenario().params;
   EXPECT_NEAR(make_corridor(g, 3, 4, off, body_offsets(g, P.vehicle, P.boundary)).arc_radius, 65.0, 1e-9);
+}
+
+// D68: generated seed 6, OD 5 -> 6 (axes 9.3 deg apart on R_out 138.5 m, a 3.30 m
+// exit half). The loop from the far side of the entry half is the tightest; the
+// front's sweep on it, sqrt(rho^2 + sigma^2) - rho, must stay inside the median's
+// offset line, and a loop tighter than the half holds is not driven
+TEST(CorridorContains, ALoopKeepsTheFrontsSweepInsideItsExitHalf) {
+  const std::uint64_t seed = 6;
+  const ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  const Model m(sc);
+  const Corridor& c = m.corridor(5, 6);
+  ASSERT_TRUE(c.loops);
+  const BodyOffsets& off = m.offsets;
+  const Branch& bo = m.geometry.branch(5);
+  const Branch& bd = m.geometry.branch(6);
+  const double R = m.geometry.outer_radius();
+  // the radius whose sweep is the half less the body's band, W - 2 (w/2 + margin),
+  // or D52's steering limit where that is larger (here)
+  const double s = bd.exit_width - 2.0 * off.line;
+  const double fit = (off.length * off.length - s * s) / (2.0 * s);
+  EXPECT_NEAR(c.loop_min_radius, std::max(fit, off.turn_radius), 1e-9);
+  // the loop from the far side, held to the tightest driven, sweeps to the median's line
+  const double far_lat = release_lateral_limits(bo, off, OdKind::NextBranch).hi;
+  const Vec2 far = std::sqrt(R * R - far_lat * far_lat) * bo.a + far_lat * bo.n;
+  const double rho = std::max(exit_arc_radius(far, c.loop_mouth, bd.angle), c.loop_min_radius);
+  const double lat = bd.lateral(c.loop_mouth);
+  EXPECT_LE(lat + std::hypot(rho, off.length) - rho, -off.line + 1e-6);
+  EXPECT_GE(lat, -bd.exit_width + off.line - 1e-9);
+  EXPECT_NEAR(norm(c.loop_mouth), R, 1e-9);
+  // D47's mouth point (centred for the loop from the median point) sweeps past it
+  const Vec2 centred = loop_mouth_point(m.geometry, 6, c.p_origin, off);
+  const double rho_c = std::max(exit_arc_radius(far, centred, bd.angle), c.loop_min_radius);
+  EXPECT_GT(bd.lateral(centred) + std::hypot(rho_c, off.length) - rho_c, -off.line);
+  // near the exit the corner of the exit half bounds a looping vehicle by its swept circle
+  const BoundarySet near_exit = boundary_set(m.geometry, c, Zone::Ring, c.total - 0.01, off);
+  bool swept_corner = false;
+  for (int k = 0; k < near_exit.corner_count; ++k)
+    swept_corner = swept_corner || (near_exit.corners[static_cast<size_t>(k)].swept &&
+                                    bd.lateral(near_exit.corners[static_cast<size_t>(k)].q) < 0.0);
+  EXPECT_TRUE(swept_corner);
+  // the rule off: D47's mouth point, D52's radius and the first-order corner
+  ScenarioDef off_sc = sc;
+  off_sc.params.corridor.loop_fits_exit = false;
+  const Model m_off(off_sc);
+  const Corridor& c_off = m_off.corridor(5, 6);
+  EXPECT_NEAR(norm(c_off.loop_mouth - centred), 0.0, 1e-12);
+  EXPECT_NEAR(c_off.loop_min_radius, off.turn_radius, 1e-12);
+  EXPECT_FALSE(c_off.swept_exit_corner);
 }
 
 TEST(CorridorContains, InvisibleApproachLine) {

@@ -136,5 +136,49 @@ TEST(Driver, ALoopTighterThanTheVehicleCanSteerIsNotDriven) {
   EXPECT_FALSE(loop_too_tight(Model(off), 10, 11, far_side));
 }
 
+// D68: seed 6's OD 5 -> 6 with its exit half narrowed to 3.1 m: the half holds
+// the front's sweep of loops down to (sigma^2 - s^2) / (2 s) = 6.75 m, s = 3.1 -
+// 2 (w/2 + margin), wider than the steering limit of D52 (6.0 m). A loop between
+// the two is not driven (one lap more); a wider one is
+TEST(Driver, ALoopWhoseSweepTheExitHalfCannotHoldIsNotDriven) {
+  const std::uint64_t seed = 6;
+  ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  sc.geometry.branches[6].exit_width = 3.1;
+  const Model m(sc);
+  const Corridor& c = m.corridor(5, 6);
+  ASSERT_TRUE(c.loops);
+  const Branch& b = m.geometry.branch(5);
+  const double R = m.geometry.outer_radius();
+  auto radius_from = [&](const Model& mm, double lat) {
+    const Vec2 at = std::sqrt(R * R - lat * lat) * b.a + lat * b.n;
+    ExitApproach ea = mm.exit_arcs[6].approach;
+    ea.mouth = mm.corridor(5, 6).loop_mouth;
+    return exit_loop_sample(at, ea).radius;
+  };
+  const double s = 3.1 - 2.0 * m.offsets.line;
+  EXPECT_NEAR(c.loop_min_radius, (4.2 * 4.2 - s * s) / (2.0 * s), 1e-9);
+  EXPECT_GT(c.loop_min_radius, m.offsets.turn_radius);
+  ScenarioDef off = sc;
+  off.params.corridor.loop_fits_exit = false;
+  const Model m_off(off);
+  // across the entry half, from its median side outwards: each entering position's
+  // loop is driven exactly where it is at least the radius the half holds
+  int between = 0;
+  for (double lat = 1.0; lat < b.entry_width - 1.0; lat += 0.05) {
+    const Vec2 p = (R + 20.0) * b.a + lat * b.n;
+    const double r = radius_from(m, lat);
+    EXPECT_EQ(loop_too_tight(m, 5, 6, p), r < c.loop_min_radius) << lat;
+    if (r >= m.offsets.turn_radius && r < c.loop_min_radius) {
+      ++between;
+      // the rule off: D52's steering limit alone, which this loop meets
+      if (radius_from(m_off, lat) >= m.offsets.turn_radius) {
+        EXPECT_FALSE(loop_too_tight(m_off, 5, 6, p)) << lat;
+      }
+    }
+  }
+  EXPECT_GT(between, 0);
+  EXPECT_FALSE(loop_too_tight(m, 5, 6, (R + 20.0) * b.a + 1.0 * b.n));
+}
+
 }  // namespace
 }  // namespace lanefree

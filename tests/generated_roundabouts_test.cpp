@@ -24,6 +24,7 @@ struct LoneResult {
   int trips = 0;
   int failed = 0;       // trips that fail the bar (hard or soft)
   int hard_failed = 0;  // trips with a hard count: collision, off-road, wrong-way, wrong exit, unfinished, numerical
+  int planned_laps = 0;  // trips that chose one more lap on the entry branch (D52, D68): not failures
   std::string report;   // one line per failed trip
 };
 
@@ -61,6 +62,7 @@ LoneResult drive_each_od(std::uint64_t seed) {
         const Audit& a = sim.audit();
         const Trip& t = sim.trips().front();
         ++out.trips;
+        out.planned_laps += static_cast<int>(a.planned_laps);
         const bool hard_ok = a.collision_events == 0 && a.offroad_steps == 0 && a.wrong_way_steps == 0 &&
                              a.wrong_exits == 0 && a.unfinished == 0 && a.numerical_issues == 0;
         const bool ok = hard_ok && a.missed_exits == 0 && a.dev_beyond_theta == 0 && a.corridor_violations == 0;
@@ -94,7 +96,8 @@ std::string describe(std::uint64_t seed) {
 // not hold yet on every roundabout (docs/results.md). This test is a ratchet: no
 // roundabout may fail more lone trips than measured on 2026-12-17 with the swept
 // entry corner, the chord's turn room, the corner look-ahead and the short ODs'
-// exit arc (decisions.md D53-D55, D67; per seed below),
+// exit arc and the loop that fits its exit half (decisions.md D53-D55, D67, D68;
+// per seed below),
 // and with LANEFREE_FULL_BAR=1 in the environment (`make verify-lone`) it asserts
 // the bar itself. The report of every failing trip is printed either way.
 struct Limit {
@@ -102,9 +105,9 @@ struct Limit {
   int all;   // trips failing the bar, hard or soft
 };
 constexpr std::array<Limit, 30> kMeasured = {{
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 3}, {0, 3}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
-    {0, 0}, {0, 2}, {0, 0}, {0, 1}, {0, 5}, {0, 0}, {0, 0}, {0, 4}, {0, 2}, {0, 0},
-    {0, 0}, {0, 2}, {0, 0}, {0, 0}, {0, 4}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 3}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0},
+    {0, 0}, {0, 2}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
 }};
 
 bool full_bar() {
@@ -118,8 +121,8 @@ TEST_P(LoneVehicles, EveryOdFromThreeLateralPositionsMeetsTheBar) {
   const std::uint64_t seed = GetParam();
   const LoneResult r = drive_each_od(seed);
   const Limit lim = full_bar() ? Limit{0, 0} : kMeasured[static_cast<size_t>(seed - 1)];
-  std::printf("%s: %d trips, %d fail the bar (%d with a hard count)\n", describe(seed).c_str(), r.trips,
-              r.failed, r.hard_failed);
+  std::printf("%s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n", describe(seed).c_str(),
+              r.trips, r.failed, r.hard_failed, r.planned_laps);
   EXPECT_GT(r.trips, 0);
   EXPECT_LE(r.hard_failed, lim.hard) << describe(seed) << "\n" << r.report;
   EXPECT_LE(r.failed, lim.all) << describe(seed) << "\n" << r.report;

@@ -155,10 +155,10 @@ Ran run_with(const std::string& name, const std::vector<std::string>& sets) {
 
 // the switches of the simulation stages: each off, its stage does nothing
 TEST(SimulationSwitches, ReleasesLiftsAndSideNeighboursActOnlyWhileSwitchedOn) {
-  // the dense burst's first 200 s have mutual holds released (D20) and a stop
-  // line lifted (D19) with the defaults
+  // the dense burst's first 400 s have mutual holds released (D20) and stop
+  // lines lifted (D19) with the defaults
   const std::string dense = "etoile-dense.toml";
-  const std::string t = "simulation.duration=200";
+  const std::string t = "simulation.duration=400";
   const Ran on = run_with(dense, {t});
   ASSERT_GT(on.audit.deadlock_releases, 0);
   ASSERT_GT(on.audit.stop_lines_lifted, 0);

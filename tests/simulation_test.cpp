@@ -377,6 +377,16 @@ TEST(SimulationMissedExit, PastTheAxisOfItsDestinationIsMissed) {
 // a lone Champs-Elysees -> Grande-Armee vehicle (0 -> 6) moved 45 degrees on round
 // the centre when its rear axle is 30-40 degrees before its exit axis: past its
 // exit. Runs to the end; the lowest radius of its missed-exit lap in min_r
+// the Etoile with one vehicle, Champs-Elysees -> Grande-Armee (0 -> 6), released
+// at the middle of its range, for `duration` s
+ScenarioDef lone_champs_to_grande_armee(double duration) {
+  ScenarioDef sc = etoile();
+  sc.params.release.random_lateral = false;
+  sc.params.simulation.duration = duration;
+  sc.demand.vehicles = {demand(0.0, 0, 6)};
+  return sc;
+}
+
 struct MovedPastItsExit {
   ScenarioDef sc;
   Trip trip;
@@ -387,11 +397,8 @@ struct MovedPastItsExit {
 MovedPastItsExit move_past_its_exit(bool missed_exit_lap) {
   MovedPastItsExit out;
   ScenarioDef& sc = out.sc;
-  sc = etoile();
-  sc.params.release.random_lateral = false;
+  sc = lone_champs_to_grande_armee(200.0);
   sc.params.corridor.missed_exit_lap = missed_exit_lap;
-  sc.params.simulation.duration = 200.0;
-  sc.demand.vehicles = {demand(0.0, 0, 6)};
   Simulation sim(std::make_shared<const Model>(sc));
   const Corridor& c = sim.model().corridor(0, 6);
   std::vector<Row> rows;
@@ -449,6 +456,81 @@ TEST(SimulationMissedExit, WithoutTheLapAMissedExitIsNotCountedOrDrivenAgain) {
   EXPECT_EQ(run.trip.missed_exits, 0);
   EXPECT_EQ(run.audit.missed_exits, 0);
   EXPECT_FALSE(run.trip.lapping());
+}
+
+// D71: a lone 0 -> 6 vehicle put with its rear axle 0.3 m past Grande-Armee's
+// axis, 4.5 m inside the outer circle, heading out 15 deg off the axis towards the
+// entry half: its front is in the mouth beyond the outer circle's offset. It is
+// leaving, not missing its exit; with corridor.exit_in_mouth = false it goes round
+TEST(SimulationMissedExit, AFrontInItsExitsMouthIsLeavingNotMissingIt) {
+  const ScenarioDef base = etoile();
+  const Model probe(base);
+  const Roundabout& g = probe.geometry;
+  const Branch& b = g.branch(6);
+  const double R = g.outer_radius();
+  const Vec2 rear = (R - 4.5) * b.a + 0.3 * b.n;
+  const double theta = b.angle + deg2rad(15.0);
+  const Vec2 front = rear + probe.offsets.length * unit(theta);
+  ASSERT_GT(norm(front), R - probe.offsets.outer);
+  ASSERT_LT(norm(front), R);
+  EXPECT_TRUE(leaving_by_mouth(g, 6, front, probe.offsets));
+  EXPECT_FALSE(leaving_by_mouth(g, 7, front, probe.offsets));
+  EXPECT_FALSE(leaving_by_mouth(g, 6, rear, probe.offsets));
+  for (bool rule : {true, false}) {
+    SCOPED_TRACE(rule ? "exit_in_mouth on" : "exit_in_mouth off");
+    ScenarioDef sc = lone_champs_to_grande_armee(200.0);
+    sc.params.corridor.exit_in_mouth = rule;
+    Simulation sim(std::make_shared<const Model>(sc));
+    const Corridor& c = sim.model().corridor(0, 6);
+    std::vector<Row> rows;
+    bool moved = false;
+    while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
+      sim.step(rows);
+      WorldState& s = SimulationProbe::state(sim);
+      if (moved || s.size() == 0 || s.phase[0] != Phase::RingExiting) continue;
+      s.x[0] = rear.x;
+      s.y[0] = rear.y;
+      s.theta[0] = theta;
+      s.progress[0] = c.total + std::atan2(0.3, R - 4.5);
+      moved = true;
+    }
+    sim.finalize();
+    ASSERT_TRUE(moved);
+    const Trip& t = sim.trips()[0];
+    EXPECT_EQ(t.missed_exits, rule ? 0 : 1);
+    EXPECT_EQ(t.exit_branch, 6);
+    EXPECT_EQ(sim.audit().offroad_steps, 0) << sim.audit().max_offroad_depth << " m";
+    EXPECT_EQ(sim.audit().collision_events, 0);
+  }
+}
+
+// D73: a vehicle in a ring phase put on its entry branch's entry half, heading out
+// up the branch, is travelling the wrong way there and, at the branch's end,
+// leaves the network by a wrong exit: it does not drive on beyond the road
+TEST(SimulationContainment, ARingVehicleThatDrivesUpABranchLeavesByAWrongExitAtItsEnd) {
+  const ScenarioDef sc = lone_champs_to_grande_armee(300.0);
+  Simulation sim(std::make_shared<const Model>(sc));
+  const Branch& b = sim.model().geometry.branch(0);
+  std::vector<Row> rows;
+  bool moved = false;
+  while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
+    sim.step(rows);
+    WorldState& s = SimulationProbe::state(sim);
+    if (moved || s.size() == 0 || s.phase[0] != Phase::Rotating) continue;
+    const Vec2 p = (b.end_along - 20.0) * b.a + 2.0 * b.n;
+    s.x[0] = p.x;
+    s.y[0] = p.y;
+    s.theta[0] = b.angle;
+    moved = true;
+  }
+  sim.finalize();
+  ASSERT_TRUE(moved);
+  const Trip& t = sim.trips()[0];
+  EXPECT_TRUE(std::isfinite(t.exit_time));
+  EXPECT_EQ(t.exit_branch, 0);
+  EXPECT_EQ(sim.audit().wrong_exits, 1);
+  EXPECT_GT(sim.audit().wrong_way_steps, 0);
+  EXPECT_EQ(sim.audit().unfinished, 0);
 }
 
 TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {

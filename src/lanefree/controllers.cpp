@@ -11,6 +11,10 @@ namespace lanefree {
 namespace {
 // speeds below this are treated as this when converting a yaw rate into a steering angle
 constexpr double kSteerSpeedFloor = 0.5;  // m/s
+// rad: a front heading within this of a ring circle's radial crosses the
+// circulation, as the wrong-way audit counts it (D50: 105 deg from the tangent);
+// D72 turns it off such a circle the counter-clockwise way
+constexpr double kCirculationSlack = 15.0 * kPi / 180.0;
 // lower cap of (cos e - cos Theta) in the orientation barrier, as a share of
 // (1 - cos Theta): the barrier of (9)/(14) is singular at |e| = Theta and
 // meaningless beyond it (decisions.md D9)
@@ -204,6 +208,10 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   // the steering round, towards the clockwise side
   const double F_applied = std::clamp(out.F, vp.F_min, vp.F_max);
   double u_fb = -(g.mu2 * se + (p.b * F_applied * se + Lambda) * v - M) / a;
+  // D69: a standing vehicle's wheels point to s_d; the neighbour terms act through
+  // 1/a, which is gap^2 / A at v = 0 (up to 1 / A = 200), and would turn them to
+  // full lock towards the neighbours' orientation while it stands
+  if (p.standstill_orientation && v < kSteerSpeedFloor) u_fb = -(g.mu2 * se) / a;
   // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
   // chatter at low speed: a correction toward s_d stops at s_d within one step
   if (p.yaw_rate_cap && dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;
@@ -318,6 +326,15 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     // heading straight at the boundary: either turn works, take the left one
     // rather than dropping the bound (a tiny |B| then asks for full lock)
     if (std::abs(B) < 1e-6) B = B >= 0.0 ? 1e-6 : -1e-6;
+    // D72: a circle about the ring's centre approached within kCirculationSlack of
+    // head-on is left by turning towards the counter-clockwise tangent: the sign
+    // of B alone would turn a front tilted a little clockwise of the radial the
+    // clockwise way, against the circulation (inward at the island or an inner
+    // arc: the right turn; outward at the outer circle: the left turn)
+    if (c.kind != Constraint::Kind::HalfPlane && A0 < -std::cos(kCirculationSlack)) {
+      const bool outside = c.kind == Constraint::Kind::OutsideCircle;
+      if (outside ? B > 0.0 : B < 0.0) B = -B;
+    }
     const double bound = (-bp.kappa * gbest - A0) / B;
     if (B > 0.0) {
       tighten_lo(grp.hard ? lo_h : lo_s, bound, gbest);

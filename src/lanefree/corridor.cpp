@@ -81,6 +81,9 @@ ConstraintGroup either(Constraint a, Constraint b, bool hard) {
 
 // m between the deepest exit loop of a next-branch OD and its corridor's inner arc (D37)
 constexpr double kLoopRoom = 3.0;
+// D68: rounds of the mouth point's fixed point (each moves it by the change of
+// the tightest loop's sweep, a small fraction of the previous move)
+constexpr int kLoopFitRounds = 4;
 
 // is there any branch strictly between origin and destination (counter-clockwise)?
 bool is_next_branch(const Roundabout& g, int o, int d) {
@@ -148,6 +151,44 @@ double chord_half_span(const Roundabout& g, int origin, int destination, double 
 // circle, at no more than 45 deg to the tangent (as far along the ring):
 // (entry_width + 2 rho + sigma + exit_arc_radius) / R past the origin axis. D33's
 // "a next-branch OD enters where the arc would start" holds only on small rings.
+// D68: a loop of radius rho turns the front on a circle sqrt(rho^2 + sigma^2)
+// about its centre, so the body's band across the exit half is w + 2 margin plus
+// the front's sweep sqrt(rho^2 + sigma^2) - rho beyond the rear axle. The half of
+// width W holds it down to the radius whose sweep is W - 2 (w/2 + margin): a loop
+// tighter than that (or than D52's planned turn radius) is not driven. The mouth
+// point of D47 centres the band of the loop from the entry's median point; the
+// loop from the far side of the entry half is tighter and sweeps further, so the
+// mouth point moves towards the exit edge until that loop's band (of the tightest
+// radius driven at least) ends at the median's offset line, never past the
+// edge's offset line.
+double loop_fit_radius(double exit_width, const BodyOffsets& off) {
+  const double s = exit_width - 2.0 * off.line;
+  if (s <= 0.0) return std::numeric_limits<double>::infinity();
+  return std::max(0.0, (off.length * off.length - s * s) / (2.0 * s));
+}
+
+void fit_loop_to_exit(const Roundabout& g, Corridor& c, const BodyOffsets& off) {
+  const Branch& bo = g.branch(c.origin);
+  const Branch& bd = g.branch(c.destination);
+  const double R = g.outer_radius();
+  c.loop_min_radius = std::max(c.loop_min_radius, loop_fit_radius(bd.exit_width, off));
+  // the farthest start of a loop: where a vehicle released at the far side of the
+  // entry half crosses the outer circle
+  const double far_lat = release_lateral_limits(bo, off, OdKind::NextBranch).hi;
+  const Vec2 far = std::sqrt(R * R - far_lat * far_lat) * bo.a + far_lat * bo.n;
+  // moving the mouth point towards the edge tightens that loop a little: a few
+  // rounds reach the fixed point to well under a millimetre
+  for (int round = 0; round < kLoopFitRounds; ++round) {
+    const double rho = std::max(exit_arc_radius(far, c.loop_mouth, bd.angle), c.loop_min_radius);
+    const double lat_max = -off.line - front_sweep(rho, off.length);
+    const double lat = bd.lateral(c.loop_mouth);
+    if (lat <= lat_max + 1e-9) return;
+    const double lat_new = std::max(-bd.exit_width + off.line, lat_max);
+    c.loop_mouth = std::sqrt(R * R - lat_new * lat_new) * bd.a + lat_new * bd.n;
+    if (lat_new > lat_max) return;  // at the edge's offset line: as far as it goes
+  }
+}
+
 bool short_od_takes_arc(const Roundabout& g, const Corridor& c, const CorridorParams& cp,
                         const BodyOffsets& off) {
   if (!cp.short_od_exit_arc || c.loops) return false;
@@ -192,6 +233,12 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
     if (!cp.next_branch_loop) return;
     c.loop_mouth = loop_mouth_point(g, destination, c.p_origin, off);
+    c.loop_min_radius = off.turn_radius;
+    // D68: a short OD turns into its exit at about the curvature it arrives with (on
+    // its loop, or off the ring at the end of (27)): the exit corner bounds it by the
+    // circle its side sweeps
+    c.swept_exit_corner = cp.loop_fits_exit;
+    if (cp.loop_fits_exit) fit_loop_to_exit(g, c, off);
     const double deepest = exit_loop_inner_radius(c.p_origin, c.loop_mouth, bd.angle);
     if (deepest - kLoopRoom < off.inner_radius) return;
     c.loops = true;
@@ -413,7 +460,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
     set.add(single(outer, true));
   }
   if (near_entry && zone != Zone::ExitBranch) set.add_corner({q_in, true, true});
-  if (near_exit && zone != Zone::EntryBranch) set.add_corner({q_out, true});
+  if (near_exit && zone != Zone::EntryBranch) set.add_corner({q_out, true, c.swept_exit_corner && !lapping});
 
   // left side: the medians at the mouths (body offset), then the OD's inner
   // corridor boundary, which binds the reference point only (margin offset)

@@ -66,7 +66,9 @@ struct BoundarySet {
   void add(const ConstraintGroup& g) {
     if (!full()) groups[static_cast<size_t>(group_count++)] = g;
   }
-  void add_corner(CornerConstraint c) { corners[static_cast<size_t>(corner_count++)] = c; }
+  void add_corner(CornerConstraint c) {
+    if (corner_count < static_cast<int>(corners.size())) corners[static_cast<size_t>(corner_count++)] = c;
+  }
 };
 
 // The offsets that keep the whole body inside when the front point is bounded.
@@ -94,6 +96,8 @@ struct Corridor {
   double arc_radius = 0.0;  // m, next-branch ODs: inner arc
   bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
   Vec2 loop_mouth;          // where the loop meets the outer circle, along the axis (D47)
+  double loop_min_radius = 0.0;  // m, a tighter loop is not driven: one lap more (D52, D68)
+  bool swept_exit_corner = false;  // short ODs: the exit corner bounds the turn in by the swept circle (D68)
   bool exit_arc = false;    // reaches a narrow exit on the exit arc (D33)
   bool arc_crosses_median = false;  // and the body's sweep on the arc reaches past the median (D47)
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)

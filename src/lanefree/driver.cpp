@@ -153,7 +153,8 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
 }
 
 bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p) {
-  const double tightest = m.offsets.turn_radius;
+  // D52's planned turn radius, or D68's radius whose sweep the exit half holds
+  const double tightest = m.corridor(origin, destination).loop_min_radius;
   if (tightest <= 0.0) return false;
   const std::optional<ExitApproach> loop = exit_loop_of(m, origin, destination, false);
   if (!loop) return false;

@@ -101,6 +101,10 @@ struct CircularNlfcParams {
   // a feedback yaw rate that turns the heading toward s_d is capped at |e|/T, so
   // that one step does not overshoot s_d (an extension; false: the law uncapped; D9)
   bool yaw_rate_cap = true;
+  // below the steering speed floor (0.5 m/s) the feedback of (13) keeps its
+  // orientation term only: the neighbour terms act through 1/a, unbounded as
+  // v -> 0, and would set a standing vehicle's wheels at full lock (decisions.md D69)
+  bool standstill_orientation = true;
   CircularPhaseGains rotating{6.0, 40.0, 50.0};
   CircularPhaseGains entering{3.5, 80.0, 80.0};
   CircularPhaseGains exiting{3.5, 80.0, 80.0};
@@ -171,6 +175,11 @@ struct CorridorParams {
   // vehicle whose loop would be tighter goes round once more instead (decisions.md
   // D52); 0 switches the rule off
   double loop_steer_share = 0.7;
+  // a short OD's turn into its exit: the exit's corner bounds it by the circle the
+  // body side sweeps, a loop's mouth point leaves room for the front's sweep on the
+  // tightest loop driven from the entry half, and a loop whose sweep the half cannot
+  // hold is not driven (one lap more) (decisions.md D68)
+  bool loop_fits_exit = true;
   // a leaver in the exit-branch phase whose axles are both back inside the outer
   // circle is handed back to the ring-exiting phase (decisions.md D38); false: it
   // keeps the exit-branch phase
@@ -178,6 +187,9 @@ struct CorridorParams {
   // a vehicle on the ring past its destination's axis goes round once more
   // (decisions.md D39); false: (27) keeps aiming at the exit point behind it
   bool missed_exit_lap = true;
+  // a vehicle whose front is beyond the outer circle's offset in its destination's
+  // mouth is leaving: its exit is not missed there (decisions.md D71)
+  bool exit_in_mouth = true;
 };
 
 // [density] local density and adaptive desired speed (17)-(20), Appendix C

@@ -106,6 +106,7 @@ nlohmann::json audit_to_json(const Audit& a) {
   j["safety_active_vehicle_steps"] = a.safety_active;
   j["deadlock_releases"] = a.deadlock_releases;
   j["stop_lines_lifted"] = a.stop_lines_lifted;
+  j["planned_laps"] = a.planned_laps;
   j["contact_guard_brakes"] = a.contact_guard_brakes;
   j["max_queue_per_entrance"] = a.max_queue;
   j["queue_vehicle_seconds"] = a.queue_vehicle_seconds;

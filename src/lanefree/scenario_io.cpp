@@ -113,6 +113,7 @@ void circular_fields(P& p, F& f) {
   f("mu1", p.mu1);
   f("desired_rate_feedforward", p.desired_rate_feedforward);
   f("yaw_rate_cap", p.yaw_rate_cap);
+  f("standstill_orientation", p.standstill_orientation);
   f.table("rotating", [&](auto& g) { circular_phase_fields(p.rotating, g); });
   f.table("entering", [&](auto& g) { circular_phase_fields(p.entering, g); });
   f.table("exiting", [&](auto& g) { circular_phase_fields(p.exiting, g); });
@@ -144,8 +145,10 @@ void corridor_fields(P& p, F& f) {
   f("chord_to_exit_arc", p.chord_to_exit_arc);
   f("short_od_exit_arc", p.short_od_exit_arc);
   f("loop_steer_share", p.loop_steer_share);
+  f("loop_fits_exit", p.loop_fits_exit);
   f("leaver_hand_back", p.leaver_hand_back);
   f("missed_exit_lap", p.missed_exit_lap);
+  f("exit_in_mouth", p.exit_in_mouth);
 }
 
 template <class P, class F>

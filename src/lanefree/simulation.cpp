@@ -243,7 +243,14 @@ void Simulation::release() {
 }
 
 bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v) {
-  if (v <= 0.0 || dot(p, p) > g.outer_radius() * g.outer_radius()) return false;
+  if (v <= 0.0) return false;
+  if (dot(p, p) > g.outer_radius() * g.outer_radius()) {
+    // D73: beyond the outer circle, in an entry half, heading out along the branch
+    const int k = g.branch_at(p);
+    if (k < 0) return false;
+    const Branch& b = g.branch(k);
+    return b.lateral(p) > 0.0 && dot(unit(theta), b.a) > std::sin(kRadialTolerance);
+  }
   // (4): s is the heading's deviation from the counter-clockwise tangent; within
   // kRadialTolerance of radial a vehicle crosses the circulation (entering, leaving)
   return std::cos(to_polar(p.x, p.y, theta).s) < -std::sin(kRadialTolerance);
@@ -254,6 +261,13 @@ bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {
 }
 
 bool missed_exit(const Corridor& c, double progress) { return progress > c.total; }
+
+bool leaving_by_mouth(const Roundabout& g, int destination, Vec2 pf, const BodyOffsets& off) {
+  if (norm(pf) <= g.outer_radius() - off.outer) return false;
+  const Branch& b = g.branch(destination);
+  const double lat = b.lateral(pf);
+  return b.along(pf) > 0.0 && lat >= -b.exit_width && lat <= b.entry_width;
+}
 
 void Simulation::update_phases() {
   const Model& m = *model_;
@@ -271,6 +285,7 @@ void Simulation::update_phases() {
     // cross the outer circle is tighter than it can steer goes round once more
     if (state_.phase[i] == Phase::EntryBranch && !t.lapping() && loop_too_tight(m, t.origin, t.destination, p)) {
       t.planned_lap = true;
+      ++audit_.planned_laps;
       state_.progress[i] -= 2.0 * kPi;
     }
     const bool lapping = t.lapping();
@@ -308,7 +323,8 @@ void Simulation::update_phases() {
       state_.leaving_by[i] = -1;
     }
     // D39: past its exit on the ring: round once more to the same exit
-    if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i])) {
+    if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i]) &&
+        !(P.corridor.exit_in_mouth && leaving_by_mouth(g, t.destination, pf, m.offsets))) {
       state_.progress[i] -= 2.0 * kPi;
       ++t.missed_exits;
       ++audit_.missed_exits;
@@ -816,13 +832,28 @@ void Simulation::integrate() {
 void Simulation::remove_finished() {
   const Roundabout& g = model_->geometry;
   for (size_t i = state_.size(); i-- > 0;) {
-    if (state_.phase[i] != Phase::ExitBranch) continue;
-    const Branch& b = g.branch(state_.leaving_by[i]);
-    if (b.along({state_.x[i], state_.y[i]}) < b.end_along) continue;
+    const Vec2 p{state_.x[i], state_.y[i]};
     Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+    int out_by = -1;
+    bool wrong = false;
+    if (state_.phase[i] == Phase::ExitBranch) {
+      const Branch& b = g.branch(state_.leaving_by[i]);
+      if (b.along(p) >= b.end_along) out_by = state_.leaving_by[i];
+      wrong = out_by != t.destination;
+    } else if (state_.phase[i] != Phase::EntryBranch) {
+      // D73: a vehicle in a ring phase that has reached a branch's end (it turned
+      // back out through a mouth and drove up the branch) leaves the network there,
+      // by a wrong exit whatever the branch: the network has no other way out
+      for (int k = 0; k < g.branch_count() && out_by < 0; ++k) {
+        const Branch& b = g.branch(k);
+        if (b.strip_holds(p) && b.along(p) >= b.end_along) out_by = k;
+      }
+      wrong = true;
+    }
+    if (out_by < 0) continue;
     t.exit_time = state_.t;
-    t.exit_branch = state_.leaving_by[i];
-    if (t.exit_branch != t.destination) ++audit_.wrong_exits;
+    t.exit_branch = out_by;
+    if (wrong) ++audit_.wrong_exits;
     remove_vehicle(i);
   }
 }

@@ -94,6 +94,7 @@ struct Audit {
   // (4), wrong_way()); entering and leaving vehicles cross the circulation radially
   std::int64_t wrong_way_steps = 0;
   std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
+  std::int64_t planned_laps = 0;        // trips that chose one more lap on the entry branch (D52, D68)
   std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
   std::int64_t not_released = 0;
   double max_speed = 0.0;
@@ -147,7 +148,9 @@ inline constexpr double kRadialTolerance = 15.0 * kPi / 180.0;
 // Wrong-way travel, a hard failure of the audit (counted for vehicles in a ring
 // phase): moving (v > 0) with the reference point inside the outer circle and the
 // heading more than 90 deg + kRadialTolerance from the counter-clockwise tangent,
-// i.e. going clockwise at more than sin(15 deg) = 26 % of its speed.
+// i.e. going clockwise at more than sin(15 deg) = 26 % of its speed; or (D73) with
+// the reference point beyond it in an entry half and heading out along the branch
+// at more than 26 % of its speed.
 bool wrong_way(const Roundabout& g, Vec2 p, double theta, double v);
 
 // D38: a vehicle in the exit-branch phase with both axles (reference point p and
@@ -160,6 +163,11 @@ bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf);
 // exit. It goes round once more to the same exit: its progress is taken back by
 // 2 pi, and for the rest of its trip its corridor is the whole ring.
 bool missed_exit(const Corridor& c, double progress);
+
+// D71: a ring vehicle whose front axle is beyond the outer circle's body offset
+// inside its destination's mouth (the branch strip, both halves) is leaving by
+// it: its exit is not missed while it is there.
+bool leaving_by_mouth(const Roundabout& g, int destination, Vec2 pf, const BodyOffsets& off);
 
 // Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
