@@ -139,18 +139,6 @@ double chord_half_span(const Roundabout& g, int origin, int destination, double 
   return psi;
 }
 
-// D67: a short OD that does not loop in (D37: its loop would not clear the
-// island) would reach a narrow exit on (27) alone, nearly along the ring's
-// tangent, and turn into a half narrower than that turn needs at the mouth. It
-// takes the exit arc of D33 where the arc's start lies outside the corridor's
-// inner arc and far enough past the entry for the vehicle to be on the ring by
-// then: the entry half, the turn onto the ring at the planned radius rho of D52
-// (rho along the ring), rho more to settle on (27), the body length from the
-// front, which crosses the outer circle first, to the reference point (the rear
-// axle), and the descent to the arc's start, exit_arc_radius inside the outer
-// circle, at no more than 45 deg to the tangent (as far along the ring):
-// (entry_width + 2 rho + sigma + exit_arc_radius) / R past the origin axis. D33's
-// "a next-branch OD enters where the arc would start" holds only on small rings.
 // D68: a loop of radius rho turns the front on a circle sqrt(rho^2 + sigma^2)
 // about its centre, so the body's band across the exit half is w + 2 margin plus
 // the front's sweep sqrt(rho^2 + sigma^2) - rho beyond the rear axle. The half of
@@ -189,6 +177,18 @@ void fit_loop_to_exit(const Roundabout& g, Corridor& c, const BodyOffsets& off) 
   }
 }
 
+// D67: a short OD that does not loop in (D37: its loop would not clear the
+// island) would reach a narrow exit on (27) alone, nearly along the ring's
+// tangent, and turn into a half narrower than that turn needs at the mouth. It
+// takes the exit arc of D33 where the arc's start lies outside the corridor's
+// inner arc and far enough past the entry for the vehicle to be on the ring by
+// then: the entry half, the turn onto the ring at the planned radius rho of D52
+// (rho along the ring), rho more to settle on (27), the body length from the
+// front, which crosses the outer circle first, to the reference point (the rear
+// axle), and the descent to the arc's start, exit_arc_radius inside the outer
+// circle, at no more than 45 deg to the tangent (as far along the ring):
+// (entry_width + 2 rho + sigma + exit_arc_radius) / R past the origin axis. D33's
+// "a next-branch OD enters where the arc would start" holds only on small rings.
 bool short_od_takes_arc(const Roundabout& g, const Corridor& c, const CorridorParams& cp,
                         const BodyOffsets& off) {
   if (!cp.short_od_exit_arc || c.loops) return false;
