@@ -207,11 +207,11 @@ NlfcOutput circular_nlfc(const EgoObs& ego, double s_d, double s_d_rate, double 
   // above its limit (a fast vehicle entering, F = -20 m/s^2) would otherwise turn
   // the steering round, towards the clockwise side
   const double F_applied = std::clamp(out.F, vp.F_min, vp.F_max);
-  double u_fb = -(g.mu2 * se + (p.b * F_applied * se + Lambda) * v - M) / a;
   // D69: a standing vehicle's wheels point to s_d; the neighbour terms act through
   // 1/a, which is gap^2 / A at v = 0 (up to 1 / A = 200), and would turn them to
   // full lock towards the neighbours' orientation while it stands
-  if (p.standstill_orientation && v < kSteerSpeedFloor) u_fb = -(g.mu2 * se) / a;
+  const bool standing = p.standstill_orientation && v < kSteerSpeedFloor;
+  double u_fb = standing ? -(g.mu2 * se) / a : -(g.mu2 * se + (p.b * F_applied * se + Lambda) * v - M) / a;
   // the gain of (13) grows like 1/v^2; sampled at dt it would overshoot s_d and
   // chatter at low speed: a correction toward s_d stops at s_d within one step
   if (p.yaw_rate_cap && dt > 0.0 && u_fb * e < 0.0 && std::abs(u_fb) * dt > std::abs(e)) u_fb = -e / dt;

@@ -263,10 +263,7 @@ bool back_on_ring(const Roundabout& g, Vec2 p, Vec2 pf) {
 bool missed_exit(const Corridor& c, double progress) { return progress > c.total; }
 
 bool leaving_by_mouth(const Roundabout& g, int destination, Vec2 pf, const BodyOffsets& off) {
-  if (norm(pf) <= g.outer_radius() - off.outer) return false;
-  const Branch& b = g.branch(destination);
-  const double lat = b.lateral(pf);
-  return b.along(pf) > 0.0 && lat >= -b.exit_width && lat <= b.entry_width;
+  return norm(pf) > g.outer_radius() - off.outer && g.branch(destination).strip_holds(pf);
 }
 
 void Simulation::update_phases() {
@@ -844,10 +841,8 @@ void Simulation::remove_finished() {
       // D73: a vehicle in a ring phase that has reached a branch's end (it turned
       // back out through a mouth and drove up the branch) leaves the network there,
       // by a wrong exit whatever the branch: the network has no other way out
-      for (int k = 0; k < g.branch_count() && out_by < 0; ++k) {
-        const Branch& b = g.branch(k);
-        if (b.strip_holds(p) && b.along(p) >= b.end_along) out_by = k;
-      }
+      const int k = g.branch_at(p);  // -1 on the ring, at once
+      if (k >= 0 && g.branch(k).along(p) >= g.branch(k).end_along) out_by = k;
       wrong = true;
     }
     if (out_by < 0) continue;
