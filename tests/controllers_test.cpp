@@ -356,6 +356,37 @@ TEST(Boundary, ARingCircleApproachedHeadOnIsLeftTheCounterClockwiseWay) {
   }
 }
 
+// D74: a hard straight edge approached within 15 deg of head-on is left by the
+// turn towards the desired orientation (BoundarySet::preferred_turn), whichever
+// side of the edge's normal the heading lies; without a preference, or beyond
+// 15 deg, the sign of B decides as printed. A soft edge keeps the sign of B
+TEST(Boundary, AStraightRoadEdgeApproachedHeadOnIsLeftTowardsTheDesiredOrientation) {
+  const BodyOffsets off = offsets();
+  // the edge y <= 10, the front 3 m below it
+  for (bool hard : {true, false}) {
+    for (double tilt_deg : {-0.5, 0.5, -10.0, 10.0, 30.0, -30.0}) {
+      for (int pref : {-1, 0, 1}) {
+        SCOPED_TRACE(testing::Message() << hard << " " << tilt_deg << " " << pref);
+        BoundarySet set;
+        set.add(single(half_plane(Vec2{0.0, 10.0}, Vec2{0.0, -1.0}), hard));
+        set.preferred_turn = pref;
+        const double th = 0.5 * kPi + deg2rad(tilt_deg);  // > 0: tilted to the left
+        const Vec2 f{0.0, 7.0};
+        const CurvatureBounds cb = boundary_bounds(
+            obs_of(VehicleState{f.x - off.length * std::cos(th), f.y - off.length * std::sin(th), th, 8.0}),
+            set, BoundaryParams{}, off);
+        const bool printed_left = tilt_deg > 0.0;  // the sign of B: turn away on the tilted side
+        const bool left = hard && pref != 0 && std::abs(tilt_deg) < 15.0 ? pref > 0 : printed_left;
+        if (left) {
+          EXPECT_GT(cb.lo, 0.0);
+        } else {
+          EXPECT_LT(cb.hi, 0.0);
+        }
+      }
+    }
+  }
+}
+
 TEST(Boundary, RoadCornerAheadOfTheFrontBoundsATurnTowardsIt) {
   // a road corner (an exit edge meeting the outer circle) 1.5 m ahead of the front
   // and 0.3 m outside the right side: a right turn is bounded before the corner is

@@ -180,5 +180,37 @@ TEST(Driver, ALoopWhoseSweepTheExitHalfCannotHoldIsNotDriven) {
   EXPECT_FALSE(loop_too_tight(m, 5, 6, (R + 20.0) * b.a + 1.0 * b.n));
 }
 
+// D74: generator seed 103 at 1.5x capacity. A vehicle from B8 to B0, braked in its
+// entry mouth with its steering held at right lock, came out of the braking with
+// its front 0.9 m beyond the outer circle, heading 5 deg clockwise of the entry
+// edge's normal (the state below, from the run). The hard edge of the entry half
+// then bound its turn by the sign of B: full right lock, up the entry half and off
+// the network. The edge is now left by the turn towards the desired orientation,
+// the left turn back onto the ring
+TEST(Driver, ARingVehicleInItsEntryMouthTurnsBackOntoTheRing) {
+  const std::uint64_t seed = 103;
+  const ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  const Model m(sc);
+  const double L = sc.params.vehicle.length;
+  EgoContext e = entering(m, 8, 0, 0.0, 4.349);
+  const Vec2 p{41.694, 36.103};
+  e.obs = {p.x, p.y, 2.0874, 4.349};
+  e.phase = Phase::Rotating;
+  e.progress = 0.1062;
+  e.s_d = 0.2435;
+  e.motion.p = p;
+  e.motion.front = p + L * unit(e.obs.theta);
+  e.motion.theta = e.obs.theta;
+  ASSERT_GT(norm(e.motion.front), m.geometry.outer_radius());
+  const Branch& b = m.geometry.branch(8);
+  // heading within 15 deg of the entry edge's normal, a little clockwise of it
+  const double off_normal = wrap_pi(e.obs.theta - std::atan2(b.n.y, b.n.x));
+  ASSERT_LT(off_normal, 0.0);
+  ASSERT_GT(off_normal, -deg2rad(15.0));
+  const Decision d = decide(m, e, {});
+  EXPECT_LT(d.deviation, 0.0) << "clockwise of the desired orientation";
+  EXPECT_GT(d.delta, 0.0) << "turns left, towards the ring";
+}
+
 }  // namespace
 }  // namespace lanefree

@@ -564,6 +564,27 @@ TEST(SafetySwitches, WithoutCrossingPriorityEveryCrossPointAheadBindsBoth) {
   EXPECT_EQ(limit_with(c.entering, {c.rotating}, false, sp).kind, ConflictKind::CrossPoint);
 }
 
+// D75: a ring vehicle held for the entering one in the last step (its leader,
+// seen over V2V as held_by) waits on it: the entering vehicle does not give way
+// to it at the crossing, which would hold both (generator seed 102 at 1.5x
+// capacity: an entering vehicle crept at under 0.6 m/s for 12 s across the nose
+// of a standing ring vehicle whose leader it was). Off: the class rule alone
+TEST(SafetySwitches, AnEnteringVehicleDoesNotGiveWayToARingVehicleWaitingOnIt) {
+  Crossing c;
+  SafetyParams sp;
+  ASSERT_EQ(limit_with(c.entering, {c.rotating}, false, sp).kind, ConflictKind::CrossPoint);
+  c.rotating.held_by = 1;
+  EXPECT_EQ(limit_with(c.entering, {c.rotating}, false, sp).kind, ConflictKind::None);
+  // held for a third vehicle: the class rule
+  Crossing other;
+  other.rotating.held_by = 7;
+  EXPECT_EQ(limit_with(other.entering, {other.rotating}, false, sp).kind, ConflictKind::CrossPoint);
+  // the ring vehicle still does not yield
+  EXPECT_EQ(limit_with(c.rotating, {c.entering}, true, sp).kind, ConflictKind::None);
+  sp.waited_for_goes = false;
+  EXPECT_EQ(limit_with(c.entering, {c.rotating}, false, sp).kind, ConflictKind::CrossPoint);
+}
+
 TEST(SafetySwitches, WithoutTheBrakingCurve38AloneBrakes) {
   // D15 off: the entering vehicle 10 m/s towards a crossing brakes by (38) alone,
   // K1 (D_o - D_s) - K2 v, here above the stopping curve -v^2 / (2 (D_o - D_s))

@@ -335,6 +335,14 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
       const bool outside = c.kind == Constraint::Kind::OutsideCircle;
       if (outside ? B > 0.0 : B < 0.0) B = -B;
     }
+    // D74: a straight road edge approached as nearly head-on is left by the turn
+    // towards the desired orientation: the sign of B alone turned a ring vehicle in
+    // its entry mouth, its heading swung a few degrees past the edge's normal, away
+    // from the ring and up its entry half
+    if (c.kind == Constraint::Kind::HalfPlane && grp.hard && set.preferred_turn != 0 &&
+        A0 < -std::cos(kCirculationSlack)) {
+      if (set.preferred_turn > 0 ? B < 0.0 : B > 0.0) B = -B;
+    }
     const double bound = (-bp.kappa * gbest - A0) / B;
     if (B > 0.0) {
       tighten_lo(grp.hard ? lo_h : lo_s, bound, gbest);

@@ -61,6 +61,9 @@ struct BoundarySet {
   int group_count = 0;
   std::array<CornerConstraint, 2> corners{};
   int corner_count = 0;
+  // D74: the turn towards the phase's desired orientation (+1 left, -1 right, 0
+  // none), taken off a straight road edge approached within 15 deg of head-on
+  int preferred_turn = 0;
 
   bool full() const { return group_count >= static_cast<int>(groups.size()); }
   void add(const ConstraintGroup& g) {

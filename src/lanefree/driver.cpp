@@ -279,6 +279,8 @@ Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const double front_progress = ego.progress + wrap_pi(std::atan2(pf.y, pf.x) - std::atan2(p.y, p.x));
   BoundarySet set =
       boundary_set(g, cor, zone_of(ego.phase), front_progress, m.offsets, ego.lapping, ego.planned_lap);
+  // D74: the turn that reduces the orientation error (deviation = heading - desired)
+  set.preferred_turn = d.deviation > 0.0 ? -1 : d.deviation < 0.0 ? 1 : 0;
   if (P.boundary.side_neighbours)
     add_side_neighbours(set, ego.obs, sn.bodies, vp, P.boundary, sn.corners);
   const CurvatureBounds cb = boundary_bounds(ego.obs, set, P.boundary, m.offsets);

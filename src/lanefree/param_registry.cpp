@@ -132,6 +132,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"safety.crossing_priority", "", R::None, 0, 0, "", "at a cross-point only the vehicle that gives way brakes (false: every cross-point ahead binds, as printed; D16)", ""},
   ParamInfo{"safety.ring_spirals", "", R::None, 0, 0, "", "ring crossings predicted on spirals, askew vehicles along their heading (false: the printed lines; D34)", ""},
   ParamInfo{"safety.give_way_hold", "", R::None, 0, 0, "", "a give-way at a cross-point holds while the crossing lasts (D34)", ""},
+  ParamInfo{"safety.waited_for_goes", "", R::None, 0, 0, "", "the class that gives way at a cross-point does not give way to a vehicle held for it in the last step (V2V; D75)", ""},
   ParamInfo{"safety.deadlock_release", "", R::None, 0, 0, "", "fleet-level: one vehicle of each cycle of slow vehicles holding each other creeps (D20, D38)", ""},
   // [policy]
   ParamInfo{"policy.entering_priority", "", R::None, 0, 0, "", "false: rotating vehicles first, with (20); true: entering vehicles first", ""},
@@ -176,6 +177,7 @@ constexpr std::array kPaperProfile = {
   ProfileSetting{"safety.crossing_priority", "false", "D16"},
   ProfileSetting{"safety.ring_spirals", "false", "D34"},
   ProfileSetting{"safety.give_way_hold", "false", "D34"},
+  ProfileSetting{"safety.waited_for_goes", "false", "D75"},
   ProfileSetting{"safety.deadlock_release", "false", "D20, D38"},
   ProfileSetting{"policy.entering_factor", "1", "D63"},
 };

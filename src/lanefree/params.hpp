@@ -275,6 +275,9 @@ struct SafetyParams {
   // a vehicle that gave way at a cross-point keeps giving way while the crossing
   // lasts (D34); false: who yields is decided afresh at every step
   bool give_way_hold = true;
+  // D75: the class that gives way at a cross-point (D16) does not give way to a
+  // vehicle whose F was lowered for the ego in the last step (false: the class rule alone)
+  bool waited_for_goes = true;
   // fleet-level: cycles of slow vehicles holding each other are searched over the
   // whole fleet and one member of each creeps (D20, D38); false: no release
   bool deadlock_release = true;

@@ -120,6 +120,7 @@ nlohmann::json coordination_json(const Params& p) {
                           {"braking_guard", s.braking_guard},
                           {"contact_guard", contact_guard}};
   nlohmann::json v2v = {{"give_way_hold", s.give_way_hold},
+                        {"waited_for_goes", s.crossing_priority && s.waited_for_goes},
                         {"stop_line_lift", p.density.entry_stop_line && p.density.stop_line_lift}};
   const bool any = s.deadlock_release || s.braking_guard || contact_guard;
   return {{"fleet_level", std::move(fleet)},

@@ -87,7 +87,14 @@ bool ahead_on_circle(double from_phi, Vec2 x) {
 bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority,
             const SafetyParams& sp) {
   if (!sp.crossing_priority) return true;  // as printed: every cross-point ahead binds (D16)
-  if (ego.entering != obs.entering) return rotating_priority ? ego.entering : obs.entering;
+  if (ego.entering != obs.entering) {
+    const bool ego_gives = rotating_priority ? ego.entering : obs.entering;
+    // D75: not to a vehicle whose F was lowered for the ego in the last step (the
+    // ego its leader or its cross-point): it waits on the ego, and giving way would
+    // hold both
+    if (ego_gives && sp.waited_for_goes && obs.held_by == ego.id) return false;
+    return ego_gives;
+  }
   // a give-way already decided holds while the crossing lasts (D34): arrival
   // times swap as soon as the one that gives way slows down. Not when the other
   // is itself waiting on the one giving way: that would hold both for good

@@ -203,6 +203,7 @@ void safety_fields(P& p, F& f) {
   f("crossing_priority", p.crossing_priority);
   f("ring_spirals", p.ring_spirals);
   f("give_way_hold", p.give_way_hold);
+  f("waited_for_goes", p.waited_for_goes);
   f("deadlock_release", p.deadlock_release);
 }
 
