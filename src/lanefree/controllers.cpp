@@ -326,22 +326,19 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
     // heading straight at the boundary: either turn works, take the left one
     // rather than dropping the bound (a tiny |B| then asks for full lock)
     if (std::abs(B) < 1e-6) B = B >= 0.0 ? 1e-6 : -1e-6;
-    // D72: a circle about the ring's centre approached within kCirculationSlack of
-    // head-on is left by turning towards the counter-clockwise tangent: the sign
-    // of B alone would turn a front tilted a little clockwise of the radial the
-    // clockwise way, against the circulation (inward at the island or an inner
-    // arc: the right turn; outward at the outer circle: the left turn)
-    if (c.kind != Constraint::Kind::HalfPlane && A0 < -std::cos(kCirculationSlack)) {
-      const bool outside = c.kind == Constraint::Kind::OutsideCircle;
-      if (outside ? B > 0.0 : B < 0.0) B = -B;
-    }
-    // D74: a straight road edge approached as nearly head-on is left by the turn
-    // towards the desired orientation: the sign of B alone turned a ring vehicle in
-    // its entry mouth, its heading swung a few degrees past the edge's normal, away
-    // from the ring and up its entry half
-    if (c.kind == Constraint::Kind::HalfPlane && grp.hard && set.preferred_turn != 0 &&
-        A0 < -std::cos(kCirculationSlack)) {
-      if (set.preferred_turn > 0 ? B < 0.0 : B > 0.0) B = -B;
+    // approached within kCirculationSlack of head-on, the sign of B is no choice of
+    // the method's; the turn that leaves the boundary (+1 left, -1 right) is:
+    // D72: for a circle about the ring's centre, towards the counter-clockwise
+    // tangent (inward at the island or an inner arc: the right turn; outward at the
+    // outer circle: the left turn), not against the circulation;
+    // D74: for a straight road edge, towards the desired orientation, not (as the
+    // sign of B did for a ring vehicle in its entry mouth) up the entry half
+    if (A0 < -std::cos(kCirculationSlack)) {
+      int turn = 0;
+      if (c.kind == Constraint::Kind::OutsideCircle) turn = -1;
+      else if (c.kind == Constraint::Kind::InsideCircle) turn = 1;
+      else if (grp.hard) turn = set.preferred_turn;
+      if ((turn > 0 && B < 0.0) || (turn < 0 && B > 0.0)) B = -B;
     }
     const double bound = (-bp.kappa * gbest - A0) / B;
     if (B > 0.0) {
