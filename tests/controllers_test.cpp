@@ -387,6 +387,51 @@ TEST(Boundary, AStraightRoadEdgeApproachedHeadOnIsLeftTowardsTheDesiredOrientati
   }
 }
 
+// D76: a gated group (a short OD's entry side: the origin's entry edge, here far
+// behind, united with the offset outer circle, gated by the exit half's offset
+// edge and median lines) whose bound at the front asks for more than the
+// steering lock is waived while the front, past the offset circle, has the body
+// within the exit half and heads out; a bound the lock can meet, a front beside
+// the half, or one heading back in keep it
+TEST(Boundary, AFrontPastTheOuterCircleInsideTheExitMouthLeavesThroughIt) {
+  const BodyOffsets off = offsets();
+  const double R = 85.3, W = 3.9;  // outer radius, exit half width (m)
+  const Vec2 a{1.0, 0.0}, n{0.0, 1.0};  // the exit axis (outward) and its left normal
+  ConstraintGroup side;
+  side.member[0] = half_plane(Vec2{0.0, -30.0}, Vec2{0.0, -1.0});  // clearance about -30 m
+  side.member[1] = circle(Constraint::Kind::InsideCircle, R - off.outer);
+  side.count = 2;
+  side.hard = true;
+  side.gated = true;
+  side.gate = {half_plane((-W + off.line) * n, n), half_plane(-off.line * n, -1.0 * n)};
+  BoundarySet set;
+  set.add(side);
+  // the front `past` m beyond the offset circle at `lateral`, heading `heading` off the axis
+  auto bounds = [&](double past, double lateral, double heading) {
+    const double x = std::sqrt(std::pow(R - off.outer + past, 2) - lateral * lateral);
+    const Vec2 f = x * a + lateral * n;
+    return boundary_bounds(obs_of(VehicleState{f.x - off.length * std::cos(heading),
+                                               f.y - off.length * std::sin(heading), heading, 1.0}),
+                           set, BoundaryParams{}, off);
+  };
+  auto free = [](const CurvatureBounds& cb) { return cb.lo < -1e8 && cb.hi > 1e8; };
+  ASSERT_GT(off.max_curvature, 0.0);
+  // 0.8 m past, 2 cm on the median's side of the band (the body inside the half),
+  // 0.5 rad or 0.2 rad towards the median, or 0.2 rad towards the edge: the circle
+  // asks for more than the lock, and is waived
+  EXPECT_TRUE(free(bounds(0.8, -off.line + 0.02, 0.5)));
+  EXPECT_TRUE(free(bounds(0.8, -off.line + 0.02, 0.2)));
+  EXPECT_TRUE(free(bounds(0.8, -W / 2, -0.2)));
+  // 1 cm past, nearly along the ring (1.3 rad off the axis): the lock meets the bound
+  const CurvatureBounds along = bounds(0.01, -off.line + 0.02, 1.3);
+  EXPECT_GT(along.lo, 0.0);
+  EXPECT_LT(along.lo, off.max_curvature);
+  // the body's side over the median line by 0.2 m: bound
+  EXPECT_FALSE(free(bounds(0.8, -0.5 * off.width + 0.2, 0.5)));
+  // heading back into the ring: bound
+  EXPECT_FALSE(free(bounds(0.8, -off.line + 0.02, 0.5 + kPi)));
+}
+
 TEST(Boundary, RoadCornerAheadOfTheFrontBoundsATurnTowardsIt) {
   // a road corner (an exit edge meeting the outer circle) 1.5 m ahead of the front
   // and 0.3 m outside the right side: a right turn is bounded before the corner is

@@ -279,6 +279,18 @@ bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
   return dot(h, axis) > 0.0;
 }
 
+// D76: is the front past the circle member (outside the offset circle), the
+// body's front within the exit half itself (both gate half-planes relaxed by the
+// boundary margin they carry: the body touches, at most, the half's edge or the
+// median) and heading outward? Driving on, it leaves through the mouth.
+bool front_through_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp, double margin) {
+  const Constraint& circ = grp.member[1];
+  if (circ.kind != Constraint::Kind::InsideCircle || circ.clearance(q) >= 0.0) return false;
+  if (grp.gate[0].clearance(q) < -margin || grp.gate[1].clearance(q) < -margin) return false;
+  const Vec2 axis = -1.0 * perp(grp.gate[0].nrm);
+  return dot(h, axis) > 0.0;
+}
+
 // D7: a road corner bounds the turn from beside the rear axle to kCornerAhead
 // ahead of the front (measured at 6-7 m/s, about three steps of travel); D55:
 // or to the distance the front covers in boundary.corner_ahead_time, if longer
@@ -341,6 +353,12 @@ CurvatureBounds boundary_bounds(const EgoObs& ego, const BoundarySet& set, const
       if ((turn > 0 && B < 0.0) || (turn < 0 && B > 0.0)) B = -B;
     }
     const double bound = (-bp.kappa * gbest - A0) / B;
+    // D76: a mouth's bound beyond the steering lock (no curvature the vehicle can
+    // take keeps it), the front already on the exit half's road and heading out:
+    // the group is waived, the vehicle leaves
+    const bool beyond_lock = B > 0.0 ? bound > off.max_curvature : bound < -off.max_curvature;
+    if (grp.gated && off.max_curvature > 0.0 && beyond_lock && front_through_mouth(pf, h, grp, off.margin))
+      continue;
     if (B > 0.0) {
       tighten_lo(grp.hard ? lo_h : lo_s, bound, gbest);
     } else {

@@ -85,6 +85,8 @@ struct BodyOffsets {
   // m, the tightest turn a planned path asks of the vehicle, L / tan(share delta_max)
   // with share = corridor.loop_steer_share (D52, D54); 0: no such limit
   double turn_radius = 0.0;
+  // 1/m, the curvature at the steering lock, tan(delta_max) / L
+  double max_curvature = 0.0;
 };
 // Where a vehicle is, as far as the corridor is concerned.
 enum class Zone { EntryBranch, Ring, ExitBranch };
