@@ -156,8 +156,7 @@ TEST(CorridorKinds, AVisibleChordToANarrowExitIsTangentToItsArc) {
   const Roundabout& g = etoile();
   const BodyOffsets o = model_offsets();
   CorridorParams cp = etoile_scenario().params.corridor;
-  EXPECT_FALSE(cp.chord_to_exit_arc);  // an option, off by default
-  cp.chord_to_exit_arc = true;
+  EXPECT_TRUE(cp.chord_to_exit_arc);  // on in the Etoile's file, as by default
   const int friedland = 1, mac_mahon = 4;
   ASSERT_TRUE(has_exit_arc(g, mac_mahon, cp));
   const Branch& bd = g.branch(mac_mahon);
@@ -184,14 +183,21 @@ TEST(CorridorKinds, AVisibleChordToANarrowExitIsTangentToItsArc) {
   EXPECT_NEAR(wrap_pi(std::atan2(pl[1].y, pl[1].x) - bd.angle), 0.0, 1e-9);
   EXPECT_LT(norm(pl[1]), kRout);
   EXPECT_NEAR(dot(pl[1] - tangent.p_origin, tangent.chord_nrm), 0.0, 1e-9);
-  // the entry's lateral minimum follows the wider span (D54 with psi for total / 2)
+  // the kind and the entry's lateral minimum stay those of the printed chord
   CorridorParams off = cp;
   off.chord_to_exit_arc = false;
   const Corridor printed = make_corridor(g, friedland, mac_mahon, off, o);
   ASSERT_EQ(printed.kind, OdKind::Visible);
   EXPECT_LT(lowest(printed), -0.5);  // part of the arc lies beyond the printed chord
   EXPECT_NEAR(printed.chord_nrm.x, unit(g.branch(friedland).angle + 0.5 * printed.total).x, 1e-12);
-  EXPECT_LT(tangent.entry_lateral_min, printed.entry_lateral_min);
+  EXPECT_DOUBLE_EQ(tangent.entry_lateral_min, printed.entry_lateral_min);
+  // every OD of the Etoile has the same kind with the tangent as without it (the
+  // span is wider, so D54's minimum at psi would make short ODs visible)
+  for (int i = 0; i < g.branch_count(); ++i)
+    for (int j = 0; j < g.branch_count(); ++j) {
+      SCOPED_TRACE(testing::Message() << i << " -> " << j);
+      EXPECT_EQ(make_corridor(g, i, j, cp, o).kind, make_corridor(g, i, j, off, o).kind);
+    }
   // a wide exit keeps the chord to its median point
   const Corridor wide = make_corridor(g, friedland, 3, cp, o);
   EXPECT_NEAR(dot(wide.p_dest - wide.p_origin, wide.chord_nrm), 0.0, 1e-9);
@@ -473,7 +479,9 @@ TEST(CorridorPolyline, EndpointsAndPointsInside) {
       EXPECT_NEAR(pl.back().x, kRout * g.branch(d).a.x, 1e-12);
       EXPECT_NEAR(pl.back().y, kRout * g.branch(d).a.y, 1e-12);
       if (c.kind == OdKind::Visible) {
-        EXPECT_EQ(pl.size(), 2u);
+        // the chord; to a narrow exit (D66) the chord to its axis, then the axis
+        const bool tangent = c.chord_end.x != c.p_dest.x || c.chord_end.y != c.p_dest.y;
+        EXPECT_EQ(pl.size(), tangent ? 3u : 2u);
       }
       for (size_t i = 0; i < pl.size(); ++i) {
         double pr = progress_of(c, pl[i]);

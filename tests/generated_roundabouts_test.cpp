@@ -94,9 +94,8 @@ std::string describe(std::uint64_t seed) {
 //
 // The bar (every count zero, soft ones included) is the acceptance target; it does
 // not hold yet on every roundabout (docs/results.md). This test is a ratchet: no
-// roundabout may fail more lone trips than measured on 2026-12-17 with the swept
-// entry corner, the chord's turn room, the corner look-ahead and the short ODs'
-// exit arc and the loop that fits its exit half (decisions.md D53-D55, D67, D68;
+// roundabout may fail more lone trips than measured on 2026-12-18 with the chord
+// tangent to a narrow exit's arc (decisions.md D66; one trip left, of seed 18;
 // per seed below),
 // and with LANEFREE_FULL_BAR=1 in the environment (`make verify-lone`) it asserts
 // the bar itself. The report of every failing trip is printed either way.
@@ -105,9 +104,9 @@ struct Limit {
   int all;   // trips failing the bar, hard or soft
 };
 constexpr std::array<Limit, 30> kMeasured = {{
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 3}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0},
-    {0, 0}, {0, 2}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0},
+    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
 }};
 
 bool full_bar() {

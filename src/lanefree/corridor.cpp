@@ -244,8 +244,10 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.loops = true;
     c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
   };
+  // the OD's kind and its entry lateral minimum from the printed chord; D66 moves
+  // only the chord line of a visible OD
   const double half_span = chord_clear ? chord_half_span(g, origin, destination, c.total, cp) : 0.0;
-  const double lateral_min = chord_clear ? chord_lateral_min(2.0 * half_span, cp, off) : 0.0;
+  const double lateral_min = chord_clear ? chord_lateral_min(c.total, cp, off) : 0.0;
   if (is_next_branch(g, origin, destination)) {
     short_od();
   } else if (chord_clear && lateral_min <= release_lateral_limits(bo, off, OdKind::Visible).hi) {

@@ -163,10 +163,11 @@ struct CorridorParams {
   // front can turn onto it at the planned turn radius (loop_steer_share), else the
   // OD is a short one (decisions.md D54); false: D12's mouth clearance alone
   bool chord_turn_room = true;
-  // D66 (an option, off by default): a visible OD to a narrow exit takes the line
-  // from its entry point tangent to the exit arc's circle as its chord, so that
-  // the corridor holds the arc
-  bool chord_to_exit_arc = false;
+  // D66: a visible OD to a narrow exit takes the line from its entry point tangent
+  // to the exit arc's circle as its chord, so that the corridor holds the arc (the
+  // OD's kind and entry lateral minimum still from the printed chord); false: the
+  // chord to the exit's median point
+  bool chord_to_exit_arc = true;
   // D67: a short OD to a narrow exit that does not loop in takes the exit arc where
   // the arc starts beyond its entry turn and outside its inner arc
   bool short_od_exit_arc = true;
