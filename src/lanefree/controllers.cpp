@@ -272,23 +272,21 @@ bool ray_enters_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
 // D47: is the front inside the mouth's band (both gate half-planes hold at it: the
 // exit half's lateral strip, carried along the axis into the ring) and heading
 // outward? Driving on, it leaves through the mouth, whatever the ray's angle.
-bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp) {
-  if (grp.gate[0].clearance(q) < 0.0 || grp.gate[1].clearance(q) < 0.0) return false;
+// `slack` (m) relaxes both gate half-planes (D76).
+bool front_in_mouth_band(Vec2 q, Vec2 h, const ConstraintGroup& grp, double slack = 0.0) {
+  if (grp.gate[0].clearance(q) < -slack || grp.gate[1].clearance(q) < -slack) return false;
   // the gate's edge normal n is the axis's left normal, so the axis is -perp(n)
   const Vec2 axis = -1.0 * perp(grp.gate[0].nrm);
   return dot(h, axis) > 0.0;
 }
 
-// D76: is the front past the circle member (outside the offset circle), the
-// body's front within the exit half itself (both gate half-planes relaxed by the
-// boundary margin they carry: the body touches, at most, the half's edge or the
-// median) and heading outward? Driving on, it leaves through the mouth.
+// D76: is the front past the circle member (outside the offset circle) and in the
+// mouth's band relaxed by the boundary margin the gates carry (the body touches,
+// at most, the exit half's edge or the median), heading outward?
 bool front_through_mouth(Vec2 q, Vec2 h, const ConstraintGroup& grp, double margin) {
   const Constraint& circ = grp.member[1];
   if (circ.kind != Constraint::Kind::InsideCircle || circ.clearance(q) >= 0.0) return false;
-  if (grp.gate[0].clearance(q) < -margin || grp.gate[1].clearance(q) < -margin) return false;
-  const Vec2 axis = -1.0 * perp(grp.gate[0].nrm);
-  return dot(h, axis) > 0.0;
+  return front_in_mouth_band(q, h, grp, margin);
 }
 
 // D7: a road corner bounds the turn from beside the rear axle to kCornerAhead

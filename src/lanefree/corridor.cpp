@@ -405,7 +405,7 @@ BodyOffsets body_offsets(const Roundabout& g, const VehicleParams& vp, const Bou
   o.margin = bp.margin;
   o.width = vp.width;
   o.length = vp.length;
-  o.max_curvature = std::tan(deg2rad(vp.delta_max_deg)) / vp.length;
+  o.max_curvature = 1.0 / planned_turn_radius(vp, 1.0);  // the whole lock
   // the constrained point is the front of the body axis: the front corners are
   // w/2 beside it, and for straight edges and the (convex) outer disk the rear
   // follows from the front (docs/decisions.md, D7)
