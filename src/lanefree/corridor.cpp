@@ -246,12 +246,12 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   };
   // the OD's kind and its entry lateral minimum from the printed chord; D66 moves
   // only the chord line of a visible OD
-  const double half_span = chord_clear ? chord_half_span(g, origin, destination, c.total, cp) : 0.0;
   const double lateral_min = chord_clear ? chord_lateral_min(c.total, cp, off) : 0.0;
   if (is_next_branch(g, origin, destination)) {
     short_od();
   } else if (chord_clear && lateral_min <= release_lateral_limits(bo, off, OdKind::Visible).hi) {
     c.kind = OdKind::Visible;
+    const double half_span = chord_half_span(g, origin, destination, c.total, cp);
     c.chord_nrm = unit(bo.angle + half_span);
     // where the chord line meets the destination axis: R cos(psi) / cos(total - psi) out
     c.chord_end = half_span > 0.5 * c.total
