@@ -24,8 +24,8 @@
 #                    results.csv and capacity.png (exit 1 when a target is missed)
 #                      make verify-geometries [GEOMETRIES_SEEDS='101 102'] [GEOMETRIES_ARGS='--duration 120']
 #   make verify-lone every OD of 30 generated roundabouts, a lone vehicle at a time from three
-#                    lateral positions, held to the whole bar (LANEFREE_FULL_BAR=1; make test
-#                    runs the same trips as a ratchet on the counts measured on 2026-12-17)
+#                    lateral positions, held to the whole bar (the same test make test runs,
+#                    on its own)
 #   make ablation    the paper profile, the default and the default minus each extension
 #                    (scripts/ablation.py, not part of `make test`) on etoile-rush seeds
 #                    $(ABLATION_SEEDS), etoile-dense and two generated roundabouts, into
@@ -193,7 +193,7 @@ ablation: deps build
 
 # the lone-vehicle bar over generated roundabouts, every count zero (exit 1 when it fails)
 verify-lone: deps build
-	LANEFREE_FULL_BAR=1 ./$(BUILD_DIR)/lanefree_tests --gtest_filter='Generated/LoneVehicles.*'
+	./$(BUILD_DIR)/lanefree_tests --gtest_filter='Generated/LoneVehicles.*'
 
 # sixty runs on a local Dask cluster; a second `make study` skips the finished ones
 study: deps build

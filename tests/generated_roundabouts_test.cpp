@@ -5,9 +5,7 @@
 // on them.
 #include <gtest/gtest.h>
 
-#include <array>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -36,11 +34,35 @@ double trip_limit(const GeometryDef& g) {
   return (2.0 * kPi * g.outer_radius + 2.0 * longest) / 2.0;
 }
 
-LoneResult drive_each_od(std::uint64_t seed) {
-  const GeometryDef geo = generate_roundabout(seed);
-  ScenarioDef base = parse_scenario(roundabout_toml("gen", geo, seed), "generated.toml");
-  const int n = static_cast<int>(base.geometry.branches.size());
+// the generated roundabout of `seed` with no demand, each run long enough for a lone trip
+ScenarioDef lone_base(std::uint64_t seed) {
+  ScenarioDef base = parse_scenario(roundabout_toml("gen", generate_roundabout(seed), seed), "generated.toml");
   base.params.simulation.duration = trip_limit(base.geometry);
+  return base;
+}
+
+struct LoneTrip {
+  Audit audit;
+  Trip trip;
+};
+// one vehicle o -> d released at `lateral`, run to its end
+LoneTrip drive_lone(ScenarioDef sc, int o, int d, double lateral) {
+  VehicleDemand v;
+  v.origin = o;
+  v.destination = d;
+  v.lateral = lateral;
+  sc.demand.vehicles = {v};
+  sc.demand.explicit_count = 1;
+  Simulation sim(std::make_shared<const Model>(sc));
+  std::vector<Row> rows;
+  while (!sim.finished()) sim.step(rows);
+  sim.finalize();
+  return {sim.audit(), sim.trips().front()};
+}
+
+LoneResult drive_each_od(std::uint64_t seed) {
+  const ScenarioDef base = lone_base(seed);
+  const int n = static_cast<int>(base.geometry.branches.size());
   const auto probe = std::make_shared<const Model>(base);
   LoneResult out;
   std::ostringstream rep;
@@ -48,19 +70,10 @@ LoneResult drive_each_od(std::uint64_t seed) {
     for (int d = 0; d < n; ++d) {
       const LateralRange lr = release_lateral_range(*probe, o, d);
       for (int k = 0; k < 3; ++k) {
-        ScenarioDef sc = base;
-        VehicleDemand v;
-        v.origin = o;
-        v.destination = d;
-        v.lateral = lr.lo + (lr.hi - lr.lo) * 0.5 * k;
-        sc.demand.vehicles = {v};
-        sc.demand.explicit_count = 1;
-        Simulation sim(std::make_shared<const Model>(sc));
-        std::vector<Row> rows;
-        while (!sim.finished()) sim.step(rows);
-        sim.finalize();
-        const Audit& a = sim.audit();
-        const Trip& t = sim.trips().front();
+        const double lateral = lr.lo + (lr.hi - lr.lo) * 0.5 * k;
+        const LoneTrip run = drive_lone(base, o, d, lateral);
+        const Audit& a = run.audit;
+        const Trip& t = run.trip;
         ++out.trips;
         out.planned_laps += static_cast<int>(a.planned_laps);
         const bool hard_ok = a.collision_events == 0 && a.offroad_steps == 0 && a.wrong_way_steps == 0 &&
@@ -70,7 +83,7 @@ LoneResult drive_each_od(std::uint64_t seed) {
         ++out.failed;
         out.hard_failed += !hard_ok;
         rep << "  seed " << seed << " OD " << o << "->" << d << " (" << to_string(probe->corridor(o, d).kind)
-            << ") lateral " << *v.lateral << ": offroad " << a.offroad_steps << " (max "
+            << ") lateral " << lateral << ": offroad " << a.offroad_steps << " (max "
             << a.max_offroad_depth << " m), wrong-way " << a.wrong_way_steps << ", missed "
             << a.missed_exits << ", wrong exit " << a.wrong_exits << ", unfinished " << a.unfinished
             << ", beyond Theta " << a.dev_beyond_theta << ", corridor " << a.corridor_violations
@@ -90,44 +103,52 @@ std::string describe(std::uint64_t seed) {
 }
 
 // Thirty roundabouts spread over the envelope (seeds 1-30 of the generator, fixed
-// before any controller was tuned on them).
-//
-// The bar (every count zero, soft ones included) is the acceptance target; it does
-// not hold yet on every roundabout (docs/results.md). This test is a ratchet: no
-// roundabout may fail more lone trips than measured on 2026-12-18 with the chord
-// tangent to a narrow exit's arc (decisions.md D66; one trip left, of seed 18;
-// per seed below),
-// and with LANEFREE_FULL_BAR=1 in the environment (`make verify-lone`) it asserts
-// the bar itself. The report of every failing trip is printed either way.
-struct Limit {
-  int hard;  // trips with a hard count
-  int all;   // trips failing the bar, hard or soft
-};
-constexpr std::array<Limit, 30> kMeasured = {{
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 1}, {0, 0}, {0, 0},
-    {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0},
-}};
-
-bool full_bar() {
-  const char* v = std::getenv("LANEFREE_FULL_BAR");
-  return v != nullptr && std::string(v) == "1";
-}
-
+// before any controller was tuned on them), held to the whole bar: every count
+// zero, soft ones included (met by every trip since the entering reference
+// governor, decisions.md D77, 2026-12-18). The report of every failing trip is
+// printed.
 class LoneVehicles : public ::testing::TestWithParam<std::uint64_t> {};
 
 TEST_P(LoneVehicles, EveryOdFromThreeLateralPositionsMeetsTheBar) {
   const std::uint64_t seed = GetParam();
   const LoneResult r = drive_each_od(seed);
-  const Limit lim = full_bar() ? Limit{0, 0} : kMeasured[static_cast<size_t>(seed - 1)];
   std::printf("%s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n", describe(seed).c_str(),
               r.trips, r.failed, r.hard_failed, r.planned_laps);
   EXPECT_GT(r.trips, 0);
-  EXPECT_LE(r.hard_failed, lim.hard) << describe(seed) << "\n" << r.report;
-  EXPECT_LE(r.failed, lim.all) << describe(seed) << "\n" << r.report;
+  EXPECT_EQ(r.hard_failed, 0) << describe(seed) << "\n" << r.report;
+  EXPECT_EQ(r.failed, 0) << describe(seed) << "\n" << r.report;
 }
 
 INSTANTIATE_TEST_SUITE_P(Generated, LoneVehicles, ::testing::Range<std::uint64_t>(1, 31));
+
+// D77: seed 18's OD 6 -> 7 (entry corner binding the first turn at 12 m/s). With
+// the entering reference governor no lone trip of the OD leaves the reference
+// beyond Theta_enter; without it (the offset of D5 relaxing with distance alone)
+// one of its three lateral positions did, 81.1 deg against 80 (2026-12-18)
+TEST(LoneVehiclesGovernor, TheEnteringReferenceGovernorKeepsAHeldTurnWithinTheta) {
+  ScenarioDef base = lone_base(18);
+  const LateralRange lr = release_lateral_range(Model(base), 6, 7);
+  for (bool governor : {true, false}) {
+    SCOPED_TRACE(governor ? "governor on" : "governor off");
+    base.params.circular.entering_reference_governor = governor;
+    long beyond = 0;
+    double worst = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const LoneTrip run = drive_lone(base, 6, 7, lr.lo + (lr.hi - lr.lo) * 0.5 * k);
+      beyond += run.audit.dev_beyond_theta;
+      worst = std::max(worst, run.audit.max_dev[static_cast<size_t>(Phase::RingEntering)]);
+      EXPECT_EQ(run.trip.exit_branch, 7);
+      EXPECT_EQ(run.audit.offroad_steps, 0);
+    }
+    std::printf("seed 18, 6 -> 7, governor %s: %ld steps beyond Theta, worst entering deviation %.1f deg\n",
+                governor ? "on" : "off", beyond, rad2deg(worst));
+    if (governor) {
+      EXPECT_EQ(beyond, 0);
+    } else {
+      EXPECT_GT(beyond, 0);
+    }
+  }
+}
 
 }  // namespace
 }  // namespace lanefree

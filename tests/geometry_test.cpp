@@ -604,5 +604,23 @@ TEST(Geometry, OnRoadAmongTheBranchesMetIsOnRoad) {
   EXPECT_GT(masked_out, 300);
 }
 
+TEST(GeometryMedianDepth, HowFarABodyOnABranchReachesIntoTheOtherHalf) {
+  // D78: the braking-path guard treats a branch median as a road edge
+  const Roundabout& g = etoile();
+  const Branch& b = g.branch(0);
+  const double along = kRout + 20.0;
+  // an inbound body 0.5 m clear of the median in the entry half reaches nowhere
+  const Vec2 in_half = along * b.a + (0.5 + 0.5 * kW) * b.n;
+  EXPECT_DOUBLE_EQ(median_depth(g, 0, true, body_at(in_half, b.angle + kPi)), 0.0);
+  // centred 0.3 m on the exit side of the median: its far side is 0.3 + w/2 across
+  const Vec2 across = along * b.a - 0.3 * b.n;
+  EXPECT_NEAR(median_depth(g, 0, true, body_at(across, b.angle + kPi)), 0.3 + 0.5 * kW, 1e-9);
+  // the same body leaving (outbound) reaches w/2 - 0.3 into the entry half
+  EXPECT_NEAR(median_depth(g, 0, false, body_at(across, b.angle)), 0.5 * kW - 0.3, 1e-9);
+  // inside the outer circle the median bounds nothing
+  const Vec2 on_ring = (kRout - 10.0) * b.a - 0.3 * b.n;
+  EXPECT_DOUBLE_EQ(median_depth(g, 0, true, body_at(on_ring, b.angle + kPi)), 0.0);
+}
+
 }  // namespace
 }  // namespace lanefree

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lanefree/generator.hpp"
 #include "lanefree/param_registry.hpp"
 #include "lanefree/run.hpp"
 #include "lanefree/scenario_io.hpp"
@@ -155,15 +156,28 @@ Ran run_with(const std::string& name, const std::vector<std::string>& sets) {
 
 // the switches of the simulation stages: each off, its stage does nothing
 TEST(SimulationSwitches, ReleasesLiftsAndSideNeighboursActOnlyWhileSwitchedOn) {
-  // the dense burst's first 400 s have mutual holds released (D20) and stop
-  // lines lifted (D19) with the defaults
+  // the dense burst's first 400 s have mutual holds released (D20) with the defaults
   const std::string dense = "etoile-dense.toml";
   const std::string t = "simulation.duration=400";
   const Ran on = run_with(dense, {t});
   ASSERT_GT(on.audit.deadlock_releases, 0);
-  ASSERT_GT(on.audit.stop_lines_lifted, 0);
   EXPECT_EQ(run_with(dense, {t, "safety.deadlock_release=false"}).audit.deadlock_releases, 0);
-  EXPECT_EQ(run_with(dense, {t, "density.stop_line_lift=false"}).audit.stop_lines_lifted, 0);
+  // stop lines are lifted rarely since leavers at their mouth look along the exit
+  // axis (D80): the first lifts of generator seed 103 at 83.4 vehicles a minute
+  // (1.5x its capacity) come in its first 210 s (2026-12-18)
+  const auto lifted = [](bool lift) {
+    ScenarioDef sc = parse_scenario(roundabout_toml("gen-103", generate_roundabout(103), 103, 83.4, 1200.0),
+                                    "gen-103.toml");
+    sc.params.simulation.duration = 210.0;
+    sc.params.density.stop_line_lift = lift;
+    Simulation sim(std::make_shared<const Model>(sc));
+    std::vector<Row> rows;
+    while (!sim.finished()) sim.step(rows);
+    sim.finalize();
+    return sim.audit().stop_lines_lifted;
+  };
+  EXPECT_GT(lifted(true), 0);
+  EXPECT_EQ(lifted(false), 0);
   // vehicles beside one another bound each other's boundary controllers (D16):
   // without them the burst drives otherwise (in light traffic, etoile-20, they
   // never bind)

@@ -760,6 +760,55 @@ TEST(SafetyBand, ALeaversAxisBandStopsAtTheMedian) {
   EXPECT_EQ(limit(over, {entering}, false).kind, ConflictKind::Leader);
 }
 
+// D80: a vehicle leaving the ring, its front 2.8 m inside the outer circle and
+// 1.08 m on the exit side of its exit's median (the axis, here the x axis),
+// heading 26 deg towards the entry half (traced on a generated roundabout,
+// 2026-12-18). An entering body stands in the entry half 6.6 m ahead, beyond the
+// median: along the ego's heading it is a leader; with the front in the mouth the
+// band runs along the exit axis within the exit half, and it is not
+SafetyResult mouth_limit(const MotionObs& ego, const MotionObs& ob, bool rule) {
+  SafetyParams sp;
+  sp.mouth_axis_band = rule;
+  return safety_limit(ego, std::vector<MotionObs>{ob}, sp, VehicleParams{}, true, kOuter, true);
+}
+TEST(SafetyBand, ALeaverWithItsFrontInItsExitMouthLooksAlongTheExitAxis) {
+  const VehicleParams vp;
+  const double heading = deg2rad(26.0);
+  MotionObs ego = straight_obs(0, Vec2{82.5, -1.08} - vp.length * unit(heading), heading, 0.3);
+  ego.at_exit_mouth = true;
+  ego.exit_axis = 0.0;
+  const MotionObs standing = straight_obs(1, {82.5 + 6.6 + vp.length, 2.29}, kPi, 0.0, true);
+  EXPECT_EQ(mouth_limit(ego, standing, false).kind, ConflictKind::Leader);
+  EXPECT_EQ(mouth_limit(ego, standing, true).kind, ConflictKind::None);
+  // a body reaching across the median into the exit half is in its way either way
+  const MotionObs across = straight_obs(1, {82.5 + 6.6 + vp.length, -0.5}, kPi, 0.0, true);
+  EXPECT_EQ(mouth_limit(ego, across, true).kind, ConflictKind::Leader);
+  // not in the mouth: the band along its heading, as before
+  ego.at_exit_mouth = false;
+  EXPECT_EQ(mouth_limit(ego, standing, true).kind, ConflictKind::Leader);
+}
+
+// D80: an askew leaver (exit-branch phase, exit axis the x axis) whose front is
+// 0.36 m on the exit side of the median, heading 6.7 deg towards the exit half:
+// its rear axle and its left front corner are across the median. An entering
+// body stands 3 m ahead in the entry half, its right side 0.16 m from the median,
+// inside the ego's reach: it is the ego's leader; without the rule the band stops
+// at the median and it is not
+TEST(SafetyBand, AnAskewLeaversBandReachesAsFarAsItsBody) {
+  const VehicleParams vp;
+  const double heading = deg2rad(-6.7);
+  MotionObs ego = straight_obs(0, Vec2{80.0, -0.36} - vp.length * unit(heading), heading, 0.5);
+  ego.theta_d = 0.0;
+  ego.leaving = true;
+  ASSERT_GT(ego.p.y, 0.0);
+  const MotionObs entering = straight_obs(1, {80.0 + 3.0 + vp.length, 1.01}, kPi, 0.0, true);
+  EXPECT_EQ(mouth_limit(ego, entering, false).kind, ConflictKind::None);
+  EXPECT_EQ(mouth_limit(ego, entering, true).kind, ConflictKind::Leader);
+  // beyond the ego's reach across the median it is still no leader
+  const MotionObs farther = straight_obs(1, {80.0 + 3.0 + vp.length, 2.5}, kPi, 0.0, true);
+  EXPECT_EQ(mouth_limit(ego, farther, true).kind, ConflictKind::None);
+}
+
 TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
   // the ego turns left on a rear-axle circle of radius 15 m about (0, 15); a
   // standing body on that arc, 60 deg round it, is off the straight band
@@ -856,7 +905,10 @@ BrakingGuard braking_guard(const std::vector<VehicleState>& s, const std::vector
                            double lateral_accel = 0.0) {
   const GridOf grid(s);
   BrakingGuard g;
-  g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth,
+  const std::function<double(size_t, const Body&)> depth_of =
+      depth ? std::function<double(size_t, const Body&)>([&](size_t, const Body& b) { return depth(b); })
+            : std::function<double(size_t, const Body&)>{};
+  g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth_of,
                                 0.05, slack, &g.steer, lateral_accel);
   return g;
 }

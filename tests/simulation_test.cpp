@@ -458,6 +458,38 @@ TEST(SimulationMissedExit, WithoutTheLapAMissedExitIsNotCountedOrDrivenAgain) {
   EXPECT_FALSE(run.trip.lapping());
 }
 
+// A lone 0 -> 6 vehicle (lone_champs_to_grande_armee), put at `rear` heading
+// `theta` the first step it is in the ring-exiting phase, its progress that of
+// its polar angle past Grande-Armee's axis, then run to its end
+struct PutLeaver {
+  Trip trip;
+  Audit audit;
+  bool moved = false;
+  double distance_at_move = 0.0;  // m driven before it was put there
+};
+PutLeaver put_leaver(ScenarioDef sc, Vec2 rear, double theta) {
+  Simulation sim(std::make_shared<const Model>(sc));
+  const Corridor& c = sim.model().corridor(0, 6);
+  const double past_axis = wrap_pi(std::atan2(rear.y, rear.x) - sim.model().geometry.branch(6).angle);
+  std::vector<Row> rows;
+  PutLeaver out;
+  while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
+    sim.step(rows);
+    WorldState& s = SimulationProbe::state(sim);
+    if (out.moved || s.size() == 0 || s.phase[0] != Phase::RingExiting) continue;
+    s.x[0] = rear.x;
+    s.y[0] = rear.y;
+    s.theta[0] = theta;
+    s.progress[0] = c.total + past_axis;
+    out.distance_at_move = sim.trips()[0].distance;
+    out.moved = true;
+  }
+  sim.finalize();
+  out.trip = sim.trips()[0];
+  out.audit = sim.audit();
+  return out;
+}
+
 // D71: a lone 0 -> 6 vehicle put with its rear axle 0.3 m past Grande-Armee's
 // axis, 4.5 m inside the outer circle, heading out 15 deg off the axis towards the
 // entry half: its front is in the mouth beyond the outer circle's offset. It is
@@ -480,27 +512,54 @@ TEST(SimulationMissedExit, AFrontInItsExitsMouthIsLeavingNotMissingIt) {
     SCOPED_TRACE(rule ? "exit_in_mouth on" : "exit_in_mouth off");
     ScenarioDef sc = lone_champs_to_grande_armee(200.0);
     sc.params.corridor.exit_in_mouth = rule;
-    Simulation sim(std::make_shared<const Model>(sc));
-    const Corridor& c = sim.model().corridor(0, 6);
-    std::vector<Row> rows;
-    bool moved = false;
-    while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
-      sim.step(rows);
-      WorldState& s = SimulationProbe::state(sim);
-      if (moved || s.size() == 0 || s.phase[0] != Phase::RingExiting) continue;
-      s.x[0] = rear.x;
-      s.y[0] = rear.y;
-      s.theta[0] = theta;
-      s.progress[0] = c.total + std::atan2(0.3, R - 4.5);
-      moved = true;
-    }
-    sim.finalize();
-    ASSERT_TRUE(moved);
-    const Trip& t = sim.trips()[0];
+    const PutLeaver run = put_leaver(sc, rear, theta);
+    ASSERT_TRUE(run.moved);
+    const Trip& t = run.trip;
     EXPECT_EQ(t.missed_exits, rule ? 0 : 1);
     EXPECT_EQ(t.exit_branch, 6);
-    EXPECT_EQ(sim.audit().offroad_steps, 0) << sim.audit().max_offroad_depth << " m";
-    EXPECT_EQ(sim.audit().collision_events, 0);
+    EXPECT_EQ(run.audit.offroad_steps, 0) << run.audit.max_offroad_depth << " m";
+    EXPECT_EQ(run.audit.collision_events, 0);
+  }
+}
+
+// D79: a lone 0 -> 6 vehicle put with its rear axle 0.5 m on the entry side of
+// Grande-Armee's axis line, heading out 30 deg off the axis towards the entry
+// half, its front axle 2.6 m across the median and half the outer circle's offset
+// inside the circle, in the mouth. It does not drive out through the entry half:
+// it goes round once more and leaves by its own exit, on the road all the way.
+// With corridor.entry_half_lap = false it leaves there (D71: it is in the mouth).
+TEST(SimulationMissedExit, ALeaverWhoseAxisIsInTheEntryHalfGoesRoundAgain) {
+  const ScenarioDef base = etoile();
+  const Model probe(base);
+  const Roundabout& g = probe.geometry;
+  const Branch& b = g.branch(6);
+  const double R = g.outer_radius();
+  const double theta = b.angle + deg2rad(30.0);
+  const double sigma = probe.offsets.length;
+  const Vec2 rear = (R - 0.5 * probe.offsets.outer - sigma * std::cos(deg2rad(30.0))) * b.a + 0.5 * b.n;
+  const Vec2 front = rear + sigma * unit(theta);
+  ASSERT_LT(norm(front), R);
+  ASSERT_TRUE(leaving_by_mouth(g, 6, front, probe.offsets));
+  ASSERT_GT(b.lateral(front), base.params.vehicle.width);
+  for (bool rule : {true, false}) {
+    SCOPED_TRACE(rule ? "entry_half_lap on" : "entry_half_lap off");
+    ScenarioDef sc = lone_champs_to_grande_armee(300.0);
+    sc.params.corridor.entry_half_lap = rule;
+    const PutLeaver run = put_leaver(sc, rear, theta);
+    ASSERT_TRUE(run.moved);
+    const Trip& t = run.trip;
+    const double travelled_at_move = run.distance_at_move;
+    std::printf("entry_half_lap %s: %d missed, out by %d after %.0f m more\n", rule ? "on" : "off",
+                t.missed_exits, t.exit_branch, t.distance - travelled_at_move);
+    EXPECT_EQ(t.missed_exits, rule ? 1 : 0);
+    EXPECT_EQ(t.exit_branch, 6);
+    EXPECT_TRUE(std::isfinite(t.exit_time));
+    EXPECT_EQ(run.audit.collision_events, 0);
+    EXPECT_EQ(run.audit.offroad_steps, 0) << run.audit.max_offroad_depth << " m";
+    // the lap: more than a turn of the island after the move
+    if (rule) {
+      EXPECT_GT(t.distance - travelled_at_move, 2.0 * kPi * g.inner_radius());
+    }
   }
 }
 

@@ -215,4 +215,17 @@ double Roundabout::body_offroad_depth(const Body& body) const {
   return depth;
 }
 
+double median_depth(const Roundabout& g, int branch, bool entering, const Body& body) {
+  const Branch& b = g.branch(branch);
+  Vec2 corners[4];
+  body_corners(body, corners);
+  double depth = 0.0;
+  for (const Vec2& q : corners) {
+    if (b.along(q) <= g.outer_radius()) continue;
+    const double lat = b.lateral(q);  // > 0: the entry half
+    depth = std::max(depth, entering ? -lat : lat);
+  }
+  return depth;
+}
+
 }  // namespace lanefree

@@ -117,4 +117,9 @@ int clip_convex(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out);
 // Distance from point q to a convex polygon (0 when q is inside).
 double point_polygon_distance(Vec2 q, const Vec2* poly, int n);
 
+// How far a body reaches across the median of `branch` into the other half, on the
+// branch (only its corners beyond the outer circle count): from the entry half
+// into the exit half when `entering`, else from the exit half into the entry half (m).
+double median_depth(const Roundabout& g, int branch, bool entering, const Body& body);
+
 }  // namespace lanefree

@@ -105,6 +105,11 @@ struct CircularNlfcParams {
   // orientation term only: the neighbour terms act through 1/a, unbounded as
   // v -> 0, and would set a standing vehicle's wheels at full lock (decisions.md D69)
   bool standstill_orientation = true;
+  // while the entering hand-over offset of D5 relaxes, it is raised where needed so
+  // that the reference stays within Theta_enter - 5 deg of the vehicle's orientation:
+  // a vehicle whose turn a road bound holds is not left beyond Theta (decisions.md
+  // D77); false: the offset relaxes with distance alone
+  bool entering_reference_governor = true;
   CircularPhaseGains rotating{6.0, 40.0, 50.0};
   CircularPhaseGains entering{3.5, 80.0, 80.0};
   CircularPhaseGains exiting{3.5, 80.0, 80.0};
@@ -188,6 +193,10 @@ struct CorridorParams {
   // a vehicle on the ring past its destination's axis goes round once more
   // (decisions.md D39); false: (27) keeps aiming at the exit point behind it
   bool missed_exit_lap = true;
+  // a leaver whose axis lies in its exit's entry half at the hand-over (rear axle on
+  // the entry side of the axis line, front axle more than a body width across) does
+  // not drive out into the oncoming queue: it goes round once more (decisions.md D79)
+  bool entry_half_lap = true;
   // a vehicle whose front is beyond the outer circle's offset in its destination's
   // mouth is leaving: its exit is not missed there (decisions.md D71)
   bool exit_in_mouth = true;
@@ -256,10 +265,17 @@ struct SafetyParams {
   // whose commit path meets another's braking or commit path brakes at F_min,
   // steering so that its own braking path stays clear where it can
   bool braking_guard = true;
+  // a vehicle on a branch counts the median as a road edge in the guard's choice of
+  // braking path: a swerve across it meets the other direction nose to nose (D78)
+  bool guard_keeps_median = true;
   double guard_road_slack = 0.05;  // m, how far off the road a clear braking path may go (D36)
   // a vehicle in the exit-branch phase looks for oncoming bodies along its exit
   // axis, where it is going, rather than along its heading (D40)
   bool leaver_axis_band = true;
+  // the same for a vehicle leaving the ring whose front is within a body length of
+  // the outer circle in its exit's strip: an entering body standing in the entry
+  // half beyond the median is not its leader (D80)
+  bool mouth_axis_band = true;
   // m/s^2, the braking-path guard's swerve turns at most at this lateral
   // acceleration (about what tyres give on a dry road); 0: full lock (D43)
   double guard_lateral_accel = 8.0;

@@ -194,14 +194,21 @@ double path_band_distance(const MotionObs& ego, const MotionObs& ob, double half
 // D40: the band along the ego's desired orientation (a leaver's exit axis), within
 // the exit half: the branch median is the axis line through the roundabout's
 // centre, the entry half on its left. A front already across the median keeps
-// the whole band (bodies in that half are in its way)
-double axis_band_distance(const MotionObs& ego, const Vec2 corners[4], double half_width,
-                          double range) {
+// the whole band (bodies in that half are in its way). D80: an askew body whose
+// front is on the exit side but a corner across the median keeps the band out to
+// that corner, where it still is
+double axis_band_distance(const MotionObs& ego, double axis, const Vec2 corners[4], double half_width,
+                          double range, bool body_reach) {
   Vec2 local[4];
-  const Vec2 hd = unit(ego.theta_d);
+  const Vec2 hd = unit(axis);
   line_frame(ego.front, hd, corners, local);
   const double median = -dot(ego.front, perp(hd));  // offset from the front
-  const double hi = median > 0.0 ? std::min(half_width, median) : half_width;
+  double hi = median > 0.0 ? std::min(half_width, median) : half_width;
+  if (body_reach && median > 0.0) {
+    double reach = -1e18;
+    for (const Vec2& q : ego.corners) reach = std::max(reach, dot(q - ego.front, perp(hd)));
+    if (reach > median) hi = std::max(hi, std::min(half_width, reach));
+  }
   return band_distance_between(local, -half_width, hi, range);
 }
 
@@ -308,9 +315,12 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
     // ego's own width: its path is handled as a crossing (decisions.md D15)
     const bool oncoming = std::cos(ob.theta - ego.theta) <= 0.0;
     const double half_band = oncoming ? 0.5 * vp.width + kOncomingMargin : 0.5 * lateral_gate;
-    const double d_band = oncoming && ego.leaving && sp.leaver_axis_band
-                              ? axis_band_distance(ego, corners, half_band, d_leader)
-                              : path_band_distance(ego, ob, half_band, d_leader);
+    // D80: a leaver whose front is in its exit's mouth, still on the ring, too
+    const bool axis_band = oncoming && ((ego.leaving && sp.leaver_axis_band) ||
+                                        (ego.at_exit_mouth && sp.mouth_axis_band));
+    const double d_band = axis_band ? axis_band_distance(ego, ego.leaving ? ego.theta_d : ego.exit_axis,
+                                                         corners, half_band, d_leader, sp.mouth_axis_band)
+                                    : path_band_distance(ego, ob, half_band, d_leader);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);
@@ -453,7 +463,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const double> wheels, const SpatialGrid& grid,
                                        const VehicleParams& vp, double dt, double clearance,
                                        std::span<const size_t> which,
-                                       const std::function<double(const Body&)>& offroad_depth,
+                                       const std::function<double(size_t, const Body&)>& offroad_depth,
                                        double road_tolerance, double road_slack,
                                        std::vector<double>* brake_steer, double max_lateral_accel,
                                        WorkerPool* pool) {
@@ -595,7 +605,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       brake_with(i, tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
-        for (const PathBody& b : alt) depth = std::max(depth, offroad_depth(b.b));
+        for (const PathBody& b : alt) depth = std::max(depth, offroad_depth(i, b.b));
       const size_t meets = first_block(i, alt);
       meets_at[t] = meets;
       depth_at[t] = depth;

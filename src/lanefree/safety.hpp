@@ -26,6 +26,10 @@ struct MotionObs {
   bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
   bool entering = false; // still entering (entry branch or ring entering phase)
   bool leaving = false;  // in the exit-branch phase: theta_d is the exit axis
+  // D80: leaving the ring with its front in its exit's mouth (within a body length
+  // of the outer circle, in the exit branch's strip): exit_axis is that branch's axis
+  bool at_exit_mouth = false;
+  double exit_axis = 0.0;  // rad, with at_exit_mouth
   // in a ring phase: a skewed motion keeps its angle to the circle (a spiral, D34)
   bool on_ring = false;
   int yields_to = -1;  // id of the vehicle it gave way to at a cross-point in the last step
@@ -123,7 +127,8 @@ int choose_creep(const VehicleState& s, double F, std::span<const double> tries,
 // grows with the pair's speed, from 0 at rest to `clearance` at 2 m/s.
 // With `brake_steer`, the steering each flagged vehicle should brake with: the
 // command's, its wheels', straight or full lock, the first whose braking path is
-// clear and goes no deeper off the road (`offroad_depth`) than `road_tolerance`.
+// clear and goes no deeper off the road (`offroad_depth` of the vehicle's index
+// and a body of its path) than `road_tolerance`.
 // Clear of what the others will do: an unflagged vehicle's commit path, a
 // flagged one's braking path (its wheels' until it has chosen, then its
 // choice); flagged vehicles choose in index order, and one with no such path
@@ -139,7 +144,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
                                        std::span<const double> wheels, const SpatialGrid& grid,
                                        const VehicleParams& vp, double dt, double clearance,
                                        std::span<const size_t> which,
-                                       const std::function<double(const Body&)>& offroad_depth = {},
+                                       const std::function<double(size_t, const Body&)>& offroad_depth = {},
                                        double road_tolerance = 0.0, double road_slack = 0.0,
                                        std::vector<double>* brake_steer = nullptr,
                                        double max_lateral_accel = 0.0,

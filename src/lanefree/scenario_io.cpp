@@ -114,6 +114,7 @@ void circular_fields(P& p, F& f) {
   f("desired_rate_feedforward", p.desired_rate_feedforward);
   f("yaw_rate_cap", p.yaw_rate_cap);
   f("standstill_orientation", p.standstill_orientation);
+  f("entering_reference_governor", p.entering_reference_governor);
   f.table("rotating", [&](auto& g) { circular_phase_fields(p.rotating, g); });
   f.table("entering", [&](auto& g) { circular_phase_fields(p.entering, g); });
   f.table("exiting", [&](auto& g) { circular_phase_fields(p.exiting, g); });
@@ -148,6 +149,7 @@ void corridor_fields(P& p, F& f) {
   f("loop_fits_exit", p.loop_fits_exit);
   f("leaver_hand_back", p.leaver_hand_back);
   f("missed_exit_lap", p.missed_exit_lap);
+  f("entry_half_lap", p.entry_half_lap);
   f("exit_in_mouth", p.exit_in_mouth);
 }
 
@@ -196,8 +198,10 @@ void safety_fields(P& p, F& f) {
   f("circular_threshold_deg", p.circular_threshold_deg);
   f("guard_horizon", p.guard_horizon);
   f("braking_guard", p.braking_guard);
+  f("guard_keeps_median", p.guard_keeps_median);
   f("guard_road_slack", p.guard_road_slack);
   f("leaver_axis_band", p.leaver_axis_band);
+  f("mouth_axis_band", p.mouth_axis_band);
   f("guard_lateral_accel", p.guard_lateral_accel);
   f("braking_curve", p.braking_curve);
   f("crossing_priority", p.crossing_priority);

@@ -16,6 +16,9 @@ namespace {
 
 // m driven over which the entering hand-over offset returns to zero (D5)
 constexpr double kEntryRelaxLength = 10.0;
+// margin inside Theta_enter at which the entering reference starts and is held (D5, D77):
+// one step of the steering's lag at moderate speed
+constexpr double kEntryMargin = deg2rad(5.0);
 
 }  // namespace
 
@@ -301,13 +304,22 @@ void Simulation::update_phases() {
       // a radially arriving vehicle can be further than Theta from s_d: the
       // reference starts admissible and relaxes to (27) (decisions.md D5)
       const double e0 = wrap_pi(pol.s - s_d);
-      const double excess = std::abs(e0) - (theta_in - deg2rad(5.0));
+      const double excess = std::abs(e0) - (theta_in - kEntryMargin);
       if (excess > 0.0) {
         state_.ref_offset[i] = std::copysign(excess, e0);
         state_.ref_decay[i] = excess / kEntryRelaxLength;
       }
     }
     if (ph == Phase::RingEntering) {
+      // D77: while the offset relaxes it never leaves the reference further than
+      // Theta_enter - 5 deg from the vehicle's orientation (a reference governor:
+      // a vehicle whose turn a road bound holds is not left beyond Theta)
+      if (P.circular.entering_reference_governor && state_.ref_offset[i] != 0.0) {
+        const double e_raw = wrap_pi(pol.s - s_d);
+        const double need = std::abs(e_raw) - (theta_in - kEntryMargin);
+        if (need > std::abs(state_.ref_offset[i]) && std::signbit(e_raw) == std::signbit(state_.ref_offset[i]))
+          state_.ref_offset[i] = std::copysign(need, e_raw);
+      }
       const double e = wrap_pi(pol.s - (s_d + state_.ref_offset[i]));
       if (std::abs(e) <= 0.8 * theta_rot && state_.ref_offset[i] == 0.0)
         ph = remaining <= c.phi_b ? Phase::RingExiting : Phase::Rotating;
@@ -327,13 +339,38 @@ void Simulation::update_phases() {
       ++audit_.missed_exits;
       if (ph == Phase::RingExiting) ph = Phase::Rotating;
     }
+    // D79, early: the same leaver while its front is still within the outer
+    // circle's offset of the mouth, where the ring's bounds can still turn it back
+    if (P.corridor.entry_half_lap && zone_of(ph) == Zone::Ring && c.exit_total - state_.progress[i] < kPi &&
+        leaving_by_mouth(g, t.destination, pf, m.offsets) &&
+        g.branch(t.destination).lateral(pf) > P.vehicle.width && g.branch(t.destination).lateral(p) > 0.0) {
+      state_.progress[i] -= 2.0 * kPi;
+      ++t.missed_exits;
+      ++audit_.missed_exits;
+      ph = Phase::Rotating;
+    }
     // ring -> branch hand-over when the front axle leaves the ring into a branch strip
     if (ph != Phase::EntryBranch && ph != Phase::ExitBranch && norm(pf) > R) {
       const int b = g.branch_at(pf);
       // the own entry mouth is not an exit right after entering (U-turns leave by it later)
       if (b >= 0 && !(b == t.origin && state_.progress[i] < kPi)) {
-        ph = Phase::ExitBranch;
-        state_.leaving_by[i] = b;
+        // D79: a leaver whose axis lies in its exit's entry half (rear axle on the
+        // entry side of the axis line, front axle more than a body width across the
+        // median) would drive out into the oncoming queue: it has missed its exit
+        // and goes round once more, its ring bounds turning it back in. A front
+        // less than a body width across is still turning into its own half.
+        const Branch& br = g.branch(b);
+        const bool across = P.corridor.entry_half_lap && b == t.destination &&
+                            br.lateral(pf) > P.vehicle.width && br.lateral(p) > 0.0;
+        if (!across) {
+          ph = Phase::ExitBranch;
+          state_.leaving_by[i] = b;
+        } else if (c.exit_total - state_.progress[i] < kPi) {
+          state_.progress[i] -= 2.0 * kPi;
+          ++t.missed_exits;
+          ++audit_.missed_exits;
+          ph = Phase::Rotating;
+        }
       }
     }
   }
@@ -447,6 +484,11 @@ void Simulation::control(std::vector<Row>& rows) {
     mo.v = state_.v[i];
     mo.entering = ph == Phase::EntryBranch || ph == Phase::RingEntering;
     mo.leaving = ph == Phase::ExitBranch;
+    if (ph == Phase::RingExiting) {
+      const Branch& exit = g.branch(t.destination);
+      mo.at_exit_mouth = norm(mo.front) > g.outer_radius() - sigma && exit.strip_holds(mo.front);
+      mo.exit_axis = exit.angle;
+    }
     // the state still holds last step's conflicts here
     if (state_.conflict[i] == static_cast<int>(ConflictKind::CrossPoint))
       mo.yields_to = state_.conflict_with[i];
@@ -775,7 +817,17 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
   if (braking) {
     // on the road as the audit counts it; a contact is worse than a small excursion
     const double tol = m.params().simulation.offroad_tolerance;
-    const auto depth = [&](const Body& b) { return m.geometry.body_offroad_depth(b); };
+    // D78: on a branch the median bounds the braking path too, as a road edge: a
+    // swerve across it meets the other direction's traffic nose to nose
+    const bool keep_median = m.params().safety.guard_keeps_median;
+    const auto depth = [&](size_t i, const Body& b) {
+      const double road = m.geometry.body_offroad_depth(b);
+      const Phase ph = state_.phase[i];
+      if (!keep_median || (ph != Phase::EntryBranch && ph != Phase::ExitBranch)) return road;
+      const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
+      const int br = ph == Phase::EntryBranch ? t.origin : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
+      return std::max(road, median_depth(m.geometry, br, ph == Phase::EntryBranch, b));
+    };
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
                                 tol, m.params().safety.guard_road_slack, &brake_steer,
                                 m.params().safety.guard_lateral_accel, pool_.get());
