@@ -522,6 +522,22 @@ TEST(SimulationMissedExit, AFrontInItsExitsMouthIsLeavingNotMissingIt) {
   }
 }
 
+TEST(SimulationMissedExit, AnAxisInTheEntryHalfHasBothAxlesThere) {
+  // D79 on Grande-Armee's mouth: rear axle across the axis line and front more
+  // than a body width w across the median
+  const ScenarioDef sc = etoile();
+  const Model m(sc);
+  const Branch& b = m.geometry.branch(6);
+  const double w = sc.params.vehicle.width;
+  const double R = m.geometry.outer_radius();
+  const auto at = [&](double along, double lat) { return along * b.a + lat * b.n; };
+  EXPECT_TRUE(axis_in_entry_half(b, at(R - 3.0, 0.5), at(R + 0.5, w + 0.3), w));
+  // a front less than w across is still turning into its own half
+  EXPECT_FALSE(axis_in_entry_half(b, at(R - 3.0, 0.5), at(R + 0.5, w - 0.3), w));
+  // a rear axle in the exit half: the body is turning in, not out through the entry half
+  EXPECT_FALSE(axis_in_entry_half(b, at(R - 3.0, -0.2), at(R + 0.5, w + 0.3), w));
+}
+
 // D79: a lone 0 -> 6 vehicle put with its rear axle 0.5 m on the entry side of
 // Grande-Armee's axis line, heading out 30 deg off the axis towards the entry
 // half, its front axle 2.6 m across the median and half the outer circle's offset

@@ -269,6 +269,10 @@ bool leaving_by_mouth(const Roundabout& g, int destination, Vec2 pf, const BodyO
   return norm(pf) > g.outer_radius() - off.outer && g.branch(destination).strip_holds(pf);
 }
 
+bool axis_in_entry_half(const Branch& exit, Vec2 p, Vec2 pf, double width) {
+  return exit.lateral(pf) > width && exit.lateral(p) > 0.0;
+}
+
 void Simulation::update_phases() {
   const Model& m = *model_;
   const Roundabout& g = m.geometry;
@@ -331,22 +335,27 @@ void Simulation::update_phases() {
       ph = Phase::RingExiting;
       state_.leaving_by[i] = -1;
     }
+    // one lap more to the same exit (D39, D79): progress taken back by 2 pi, counted
+    const auto go_round = [&] {
+      state_.progress[i] -= 2.0 * kPi;
+      ++t.missed_exits;
+      ++audit_.missed_exits;
+    };
     // D39: past its exit on the ring: round once more to the same exit
     if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i]) &&
         !(P.corridor.exit_in_mouth && leaving_by_mouth(g, t.destination, pf, m.offsets))) {
-      state_.progress[i] -= 2.0 * kPi;
-      ++t.missed_exits;
-      ++audit_.missed_exits;
+      go_round();
       if (ph == Phase::RingExiting) ph = Phase::Rotating;
     }
-    // D79, early: the same leaver while its front is still within the outer
-    // circle's offset of the mouth, where the ring's bounds can still turn it back
-    if (P.corridor.entry_half_lap && zone_of(ph) == Zone::Ring && c.exit_total - state_.progress[i] < kPi &&
+    // D79: a leaver whose axis lies in its exit's entry half would drive out into
+    // the oncoming queue: it has missed its exit. Checked from the moment its front
+    // is within the outer circle's offset of the mouth, where the ring's bounds can
+    // still turn it back in, and again at the hand-over below
+    const auto before_exit = [&] { return c.exit_total - state_.progress[i] < kPi; };
+    if (P.corridor.entry_half_lap && zone_of(ph) == Zone::Ring && before_exit() &&
         leaving_by_mouth(g, t.destination, pf, m.offsets) &&
-        g.branch(t.destination).lateral(pf) > P.vehicle.width && g.branch(t.destination).lateral(p) > 0.0) {
-      state_.progress[i] -= 2.0 * kPi;
-      ++t.missed_exits;
-      ++audit_.missed_exits;
+        axis_in_entry_half(g.branch(t.destination), p, pf, P.vehicle.width)) {
+      go_round();
       ph = Phase::Rotating;
     }
     // ring -> branch hand-over when the front axle leaves the ring into a branch strip
@@ -354,21 +363,14 @@ void Simulation::update_phases() {
       const int b = g.branch_at(pf);
       // the own entry mouth is not an exit right after entering (U-turns leave by it later)
       if (b >= 0 && !(b == t.origin && state_.progress[i] < kPi)) {
-        // D79: a leaver whose axis lies in its exit's entry half (rear axle on the
-        // entry side of the axis line, front axle more than a body width across the
-        // median) would drive out into the oncoming queue: it has missed its exit
-        // and goes round once more, its ring bounds turning it back in. A front
-        // less than a body width across is still turning into its own half.
-        const Branch& br = g.branch(b);
+        // D79 at the hand-over (a front that crossed the offset band in one step)
         const bool across = P.corridor.entry_half_lap && b == t.destination &&
-                            br.lateral(pf) > P.vehicle.width && br.lateral(p) > 0.0;
+                            axis_in_entry_half(g.branch(b), p, pf, P.vehicle.width);
         if (!across) {
           ph = Phase::ExitBranch;
           state_.leaving_by[i] = b;
-        } else if (c.exit_total - state_.progress[i] < kPi) {
-          state_.progress[i] -= 2.0 * kPi;
-          ++t.missed_exits;
-          ++audit_.missed_exits;
+        } else if (before_exit()) {
+          go_round();
           ph = Phase::Rotating;
         }
       }

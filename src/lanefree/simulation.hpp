@@ -169,6 +169,12 @@ bool missed_exit(const Corridor& c, double progress);
 // it: its exit is not missed while it is there.
 bool leaving_by_mouth(const Roundabout& g, int destination, Vec2 pf, const BodyOffsets& off);
 
+// D79: a vehicle whose axis lies in the entry half of `exit`: its rear axle p on
+// the entry side of the axis line and its front axle pf more than a body width
+// `width` across the median. Leaving so it would drive into the oncoming queue; a
+// front less than a body width across is still turning into its own half.
+bool axis_in_entry_half(const Branch& exit, Vec2 p, Vec2 pf, double width);
+
 // Speed at which a vehicle released at `p` (lateral `lateral` in the half of branch
 // `b`, set speed `v_set`) may start (decisions.md D11): that of
 // slower traffic straight ahead of it, and never above what stops it 1 m behind
