@@ -518,13 +518,15 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
   auto gather_into = [&](size_t i, std::vector<int>& found, std::vector<size_t>& out) {
     grid.query(states[i].x, states[i].y, touch + stop_reach(i) + reach_max, found);
     const Body now_i = body_now(i);
+    const Vec2 h_i = unit(now_i.theta);
     out.clear();
     for (int jj : found) {
       const size_t j = static_cast<size_t>(jj);
       if (j == i) continue;
       const Body now_j = body_now(j);
-      if (bodies_overlap(now_i, now_j)) continue;  // in contact already: the audit has it
+      // the distance first: it rejects most of what the query finds, without trigonometry
       if (norm_at_least(now_i.p - now_j.p, touch + stop_reach(i) + stop_reach(j))) continue;
+      if (bodies_overlap(now_i, h_i, now_j, unit(now_j.theta))) continue;  // in contact already: the audit has it
       out.push_back(j);
     }
   };
