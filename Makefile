@@ -35,6 +35,7 @@
 #                    Etoile rush hour at 0.25x-1.5x demand, both policies, 5 seeds, on a local
 #                    Dask cluster of $(STUDY_WORKERS) workers (default one per core) into
 #                    runs/study/, then its fundamental diagram runs/study/study-fd.png
+#                    and the diagram's points runs/study/study-levels.csv
 #                      make study [STUDY_WORKERS=2] [STUDY_SWEEP=sweeps/other.toml]
 #   make compare     overlay the figures of $(OUT) and $(COMPARE) (default: the two rush runs)
 #   make bench       run the benchmarks of the Release build: the rush hour and generated

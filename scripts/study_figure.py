@@ -15,8 +15,21 @@ level with fewer seeds than the others, in a sweep not yet finished, says
 how many). Every
 minute sample of every run is drawn faintly behind.
 
-Writes FILE (default SWEEP_DIR/study-fd.png) atomically. Bad input: one
-message on stderr naming the file, exit status 2, no PNG written.
+Writes FILE (default SWEEP_DIR/study-fd.png) and, beside it, the diagram's
+points as a table, STEM-levels.csv (study-levels.csv by default), both
+atomically. One row per policy and demand level, in that order:
+
+    policy              rotating or entering
+    demand_total        demand.generate.total of the level (vehicles)
+    demand_factor       demand_total / N (the x of the labels)
+    runs                runs of the level (seeds)
+    ring_mean           vehicles on the ring: mean over the runs of each run's
+    ring_min, ring_max  release-window mean, and the lowest and highest run's
+    exits_per_min_mean  exits per minute: the same for exits (veh/min)
+    exits_per_min_min, exits_per_min_max
+
+Bad input: one message on stderr naming the file, exit status 2, nothing
+written.
 """
 
 import argparse
@@ -126,12 +139,36 @@ def main(argv=None):
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     out = args.out or os.path.join(args.sweep_dir, "study-fd.png")
+    stem = os.path.splitext(out)[0]
+    table_out = (stem[:-3] if stem.endswith("-fd") else stem) + "-levels.csv"
     tmp = f"{out}.partial-{os.getpid()}.png"
     fig.tight_layout()
     fig.savefig(tmp, dpi=120)
+    write_levels(groups, args.base_total, table_out)
     os.replace(tmp, out)
-    print(f"{out}: {len(results)} runs")
+    print(f"{out}: {len(results)} runs; {table_out}: {len(groups)} levels")
     return 0
+
+
+LEVEL_COLUMNS = ("policy", "demand_total", "demand_factor", "runs", "ring_mean", "ring_min",
+                 "ring_max", "exits_per_min_mean", "exits_per_min_min", "exits_per_min_max")
+
+
+def write_levels(groups, base_total, path):
+    """The diagram's points, one row per policy and level (rotating first), atomically."""
+    tmp = f"{path}.partial-{os.getpid()}"
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(LEVEL_COLUMNS)
+        for entering in (False, True):
+            for total in sorted(t for (e, t) in groups if e == entering):
+                pts = np.array(groups[(entering, total)])
+                ring, exits = pts[:, 0], pts[:, 1]
+                w.writerow(["entering" if entering else "rotating", total,
+                            f"{total / base_total:.6g}", len(pts),
+                            f"{ring.mean():.3f}", f"{ring.min():.3f}", f"{ring.max():.3f}",
+                            f"{exits.mean():.3f}", f"{exits.min():.3f}", f"{exits.max():.3f}"])
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

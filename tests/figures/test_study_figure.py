@@ -3,6 +3,7 @@
 Run with:  /usr/bin/python3 -m unittest discover -s tests/figures
 """
 
+import csv
 import json
 import os
 import subprocess
@@ -47,6 +48,26 @@ class StudyFigure(TempDirTestCase):
         self.assertIn("8 runs", res.stdout)
         with open(os.path.join(sweep, "study-fd.png"), "rb") as f:
             self.assertEqual(f.read(8), PNG_SIGNATURE)
+        # the diagram's points: each run's release-window means (the samples
+        # starting before 120 s), total / 40 + seed / 2 on the ring and
+        # total / 100 + seed / 2 exits a minute, over seeds 1 and 2
+        with open(os.path.join(sweep, "study-levels.csv"), encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual([(r["policy"], r["demand_total"]) for r in rows],
+                         [("rotating", "400"), ("rotating", "800"),
+                          ("entering", "400"), ("entering", "800")])
+        for r in rows:
+            total = int(r["demand_total"])
+            self.assertEqual(r["runs"], "2")
+            self.assertAlmostEqual(float(r["demand_factor"]), total / 1600)
+            self.assertAlmostEqual(float(r["ring_mean"]), total / 40 + 0.75)
+            self.assertAlmostEqual(float(r["ring_min"]), total / 40 + 0.5)
+            self.assertAlmostEqual(float(r["ring_max"]), total / 40 + 1.0)
+            self.assertAlmostEqual(float(r["exits_per_min_mean"]), total / 100 + 0.75)
+            self.assertAlmostEqual(float(r["exits_per_min_min"]), total / 100 + 0.5)
+            self.assertAlmostEqual(float(r["exits_per_min_max"]), total / 100 + 1.0)
+        self.assertEqual(os.listdir(sweep).count("study-levels.csv"), 1)
+        self.assertFalse([n for n in os.listdir(sweep) if "partial" in n])
 
     def test_bad_input_exit_2_and_no_png(self):
         sweep = self.path("sweep")
@@ -60,3 +81,4 @@ class StudyFigure(TempDirTestCase):
         self.assertEqual(res.returncode, 2)
         self.assertIn("summary.json", res.stderr)
         self.assertFalse(os.path.exists(os.path.join(sweep, "study-fd.png")))
+        self.assertFalse(os.path.exists(os.path.join(sweep, "study-levels.csv")))
