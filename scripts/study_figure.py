@@ -113,25 +113,24 @@ def main(argv=None):
         entering, total, ring, exits, point = run_point(os.path.join(args.sweep_dir, r["run"]))
         groups.setdefault((entering, total), []).append(point)
         ax.scatter(ring, exits, s=4, color=POLICIES[entering][1], alpha=0.12, linewidths=0)
+    levels = level_stats(groups)
     for entering, (label, colour, marker) in POLICIES.items():
-        levels = sorted(t for (e, t) in groups if e == entering)
-        if not levels:
+        mine = [lv for lv in levels if lv["entering"] == entering]
+        if not mine:
             continue
-        xs, ys = [], []
-        counts = sorted({len(groups[(entering, t)]) for t in levels})
-        for t in levels:
-            pts = np.array(groups[(entering, t)])
-            x, y = pts.mean(axis=0)
-            xs.append(x)
-            ys.append(y)
-            ax.errorbar(x, y, xerr=[[x - pts[:, 0].min()], [pts[:, 0].max() - x]],
-                        yerr=[[y - pts[:, 1].min()], [pts[:, 1].max() - y]], fmt=marker,
-                        color=colour, ms=6, capsize=3, lw=1.2)
-            note = "" if len(counts) == 1 else f" ({len(pts)} seeds)"
-            ax.annotate(f"{t / args.base_total:g}x{note}", (x, y), textcoords="offset points",
-                        xytext=(6, -12 if entering else 6), fontsize=8, color=colour)
+        counts = sorted({lv["runs"] for lv in mine})
+        for lv in mine:
+            x, y = lv["ring_mean"], lv["exits_per_min_mean"]
+            ax.errorbar(x, y, xerr=[[x - lv["ring_min"]], [lv["ring_max"] - x]],
+                        yerr=[[y - lv["exits_per_min_min"]], [lv["exits_per_min_max"] - y]],
+                        fmt=marker, color=colour, ms=6, capsize=3, lw=1.2)
+            note = "" if len(counts) == 1 else f" ({lv['runs']} seeds)"
+            ax.annotate(f"{lv['demand_total'] / args.base_total:g}x{note}", (x, y),
+                        textcoords="offset points", xytext=(6, -12 if entering else 6),
+                        fontsize=8, color=colour)
         seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
-        ax.plot(xs, ys, "-", color=colour, lw=1.2,
+        ax.plot([lv["ring_mean"] for lv in mine], [lv["exits_per_min_mean"] for lv in mine],
+                "-", color=colour, lw=1.2,
                 label=f"{label}: mean of {seeds} seeds, bars lowest to highest seed")
     ax.set_xlabel("vehicles on the ring (release-window mean of the minute samples)")
     ax.set_ylabel("exits per minute")
@@ -144,9 +143,13 @@ def main(argv=None):
     tmp = f"{out}.partial-{os.getpid()}.png"
     fig.tight_layout()
     fig.savefig(tmp, dpi=120)
-    write_levels(groups, args.base_total, table_out)
-    os.replace(tmp, out)
-    print(f"{out}: {len(results)} runs; {table_out}: {len(groups)} levels")
+    try:
+        write_levels(levels, args.base_total, table_out)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    print(f"{out}: {len(results)} runs; {table_out}: {len(levels)} levels")
     return 0
 
 
@@ -154,22 +157,31 @@ LEVEL_COLUMNS = ("policy", "demand_total", "demand_factor", "runs", "ring_mean",
                  "ring_max", "exits_per_min_mean", "exits_per_min_min", "exits_per_min_max")
 
 
-def write_levels(groups, base_total, path):
-    """The diagram's points, one row per policy and level (rotating first), atomically."""
+def level_stats(groups):
+    """Each policy's levels (rotating first, by demand): the diagram's points and bars."""
+    levels = []
+    for entering in (False, True):
+        for total in sorted(t for (e, t) in groups if e == entering):
+            pts = np.array(groups[(entering, total)])
+            ring, exits = pts[:, 0], pts[:, 1]
+            levels.append({"entering": entering, "demand_total": total, "runs": len(pts),
+                           "ring_mean": ring.mean(), "ring_min": ring.min(),
+                           "ring_max": ring.max(), "exits_per_min_mean": exits.mean(),
+                           "exits_per_min_min": exits.min(), "exits_per_min_max": exits.max()})
+    return levels
+
+
+def write_levels(levels, base_total, path):
+    """The rows of level_stats as LEVEL_COLUMNS, atomically."""
     tmp = f"{path}.partial-{os.getpid()}"
     with open(tmp, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(LEVEL_COLUMNS)
-        for entering in (False, True):
-            for total in sorted(t for (e, t) in groups if e == entering):
-                pts = np.array(groups[(entering, total)])
-                ring, exits = pts[:, 0], pts[:, 1]
-                w.writerow(["entering" if entering else "rotating", total,
-                            f"{total / base_total:.6g}", len(pts),
-                            f"{ring.mean():.3f}", f"{ring.min():.3f}", f"{ring.max():.3f}",
-                            f"{exits.mean():.3f}", f"{exits.min():.3f}", f"{exits.max():.3f}"])
+        for lv in levels:
+            w.writerow(["entering" if lv["entering"] else "rotating", lv["demand_total"],
+                        f"{lv['demand_total'] / base_total:.6g}", lv["runs"]]
+                       + [f"{lv[k]:.3f}" for k in LEVEL_COLUMNS[4:]])
     os.replace(tmp, path)
-
 
 if __name__ == "__main__":
     sys.exit(main())
