@@ -31,7 +31,9 @@ TEST(DensityArea, PolygonAreaOfSquareAndTriangle) {
   EXPECT_NEAR(polygon_area(shifted, 3), 6.0, 1e-12);
 }
 
-Body box(Vec2 p, double theta, double length, double width) { return Body{p, theta, length, width}; }
+Body box(Vec2 p, double theta, double length, double width) {
+  return Body{p, theta, length, width};
+}
 
 // a square of side s centred on c, rotated by theta
 Body square(Vec2 c, double theta, double s) { return box(c - 0.5 * s * unit(theta), theta, s, s); }
@@ -39,8 +41,9 @@ Body square(Vec2 c, double theta, double s) { return box(c - 0.5 * s * unit(thet
 TEST(DensityArea, RectangleOverlapHandCases) {
   const Body a = box({0.0, 0.0}, 0.0, 4.0, 2.0);  // x in [0, 4], y in [-1, 1]
   EXPECT_NEAR(rectangle_overlap_area(a, a), 8.0, 1e-12);
-  EXPECT_NEAR(rectangle_overlap_area(a, box({2.0, 0.0}, 0.0, 4.0, 2.0)), 4.0, 1e-12);   // half along
-  EXPECT_NEAR(rectangle_overlap_area(a, box({0.0, 1.0}, 0.0, 4.0, 2.0)), 4.0, 1e-12);   // half across
+  EXPECT_NEAR(rectangle_overlap_area(a, box({2.0, 0.0}, 0.0, 4.0, 2.0)), 4.0, 1e-12);  // half along
+  EXPECT_NEAR(rectangle_overlap_area(a, box({0.0, 1.0}, 0.0, 4.0, 2.0)), 4.0,
+              1e-12);  // half across
   EXPECT_NEAR(rectangle_overlap_area(a, box({1.0, 0.5}, 0.0, 4.0, 2.0)), 4.5, 1e-12);   // 3 x 1.5
   EXPECT_NEAR(rectangle_overlap_area(a, box({10.0, 0.0}, 0.0, 4.0, 2.0)), 0.0, 1e-12);  // disjoint
   EXPECT_NEAR(rectangle_overlap_area(a, box({0.0, 5.0}, 0.3, 4.0, 2.0)), 0.0, 1e-12);
@@ -86,7 +89,8 @@ TEST(DensityArea, RectangleOverlapMatchesMonteCarlo) {
   int inside = 0;
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < N; ++j) {
-      const Vec2 q = a.p + ((i + 0.5) * a.length / N) * h + ((j + 0.5) * a.width / N - 0.5 * a.width) * n;
+      const Vec2 q =
+          a.p + ((i + 0.5) * a.length / N) * h + ((j + 0.5) * a.width / N - 0.5 * a.width) * n;
       if (point_polygon_distance(q, cb, 4) == 0.0) ++inside;
     }
   const double mc = a.length * a.width * inside / (static_cast<double>(N) * N);
@@ -121,7 +125,8 @@ TEST(DensityRectangle, EtaOneStartsAtTheEgosFront) {
 class DensityEtoile : public ::testing::Test {
  protected:
   static const Roundabout& geometry() {
-    static const Roundabout g(load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml").geometry);
+    static const Roundabout g(
+        load_scenario(std::string(LANEFREE_SOURCE_DIR) + "/scenarios/etoile.toml").geometry);
     return g;
   }
   const VehicleParams vp;
@@ -174,7 +179,8 @@ TEST_F(DensityEtoile, OffRoadPartOfTheRectangleIsNotCounted) {
   EXPECT_NEAR(rho, vp.length * vp.width / exact_area, 0.05 * vp.length * vp.width / exact_area);
   EXPECT_NEAR(rho, 0.0512, 0.0025);
   // larger than the same single body counted against a rectangle fully on the road
-  EXPECT_GT(rho, 5.0 * local_density(on_ring(), std::vector<Body>{car({58.0, 0.0}, 0.5 * kPi)}, geometry()));
+  EXPECT_GT(rho, 5.0 * local_density(on_ring(), std::vector<Body>{car({58.0, 0.0}, 0.5 * kPi)},
+                                     geometry()));
 }
 
 TEST_F(DensityEtoile, DensityIsCappedAtOne) {
@@ -221,13 +227,15 @@ TEST(DensitySpeed, AdaptiveSpeedRing) {
   const DensityParams dp;
   const double rho_max = max_density(VehicleParams{}, dp);
   EXPECT_DOUBLE_EQ(adaptive_speed_ring(12.0, 60.0, 0.0, rho_max, dp), 12.0);
-  EXPECT_DOUBLE_EQ(adaptive_speed_ring(12.0, 60.0, 0.01, rho_max, dp), 12.0);  // 60 * 0.02 * 96 = 115
+  EXPECT_DOUBLE_EQ(adaptive_speed_ring(12.0, 60.0, 0.01, rho_max, dp),
+                   12.0);  // 60 * 0.02 * 96 = 115
   // (19) as a speed at r = 50: 50 * 0.02 (1/0.1 - 1/rho_max) = 6.010
   const double v = adaptive_speed_ring(12.0, 50.0, 0.1, rho_max, dp);
   EXPECT_NEAR(v, 50.0 * 0.02 * (10.0 - 1.0 / rho_max), 1e-12);
   EXPECT_NEAR(v, 6.010, 5e-4);
   // the same density binds harder near the island than near the outer circle
-  EXPECT_LT(adaptive_speed_ring(12.0, 46.0, 0.1, rho_max, dp), adaptive_speed_ring(12.0, 84.0, 0.1, rho_max, dp));
+  EXPECT_LT(adaptive_speed_ring(12.0, 46.0, 0.1, rho_max, dp),
+            adaptive_speed_ring(12.0, 84.0, 0.1, rho_max, dp));
   EXPECT_DOUBLE_EQ(adaptive_speed_ring(12.0, 70.0, 0.25, rho_max, dp), 0.5);
   EXPECT_DOUBLE_EQ(adaptive_speed_ring(12.0, 70.0, 0.9, rho_max, dp), 0.5);
 }
@@ -257,15 +265,16 @@ TEST_F(DensityEtoile, EntrySectorOfTheChampsElysees) {
   EXPECT_NEAR(s.area, 1489.0, 1.0);
   const double ri = 46.0, ro = 84.0;
   auto at = [](double r, double deg) { return r * unit(deg2rad(deg)); };
-  EXPECT_TRUE(s.contains(at(70.0, 5.0), ri, ro));    // in front of the entrance
+  EXPECT_TRUE(s.contains(at(70.0, 5.0), ri, ro));  // in front of the entrance
   EXPECT_TRUE(s.contains(at(50.0, 0.0), ri, ro));
-  EXPECT_TRUE(s.contains(at(80.0, -15.0), ri, ro));  // upstream, where conflicting traffic comes from
+  EXPECT_TRUE(
+      s.contains(at(80.0, -15.0), ri, ro));  // upstream, where conflicting traffic comes from
   EXPECT_TRUE(s.contains(at(60.0, 14.0), ri, ro));
-  EXPECT_FALSE(s.contains(at(60.0, 15.5), ri, ro));  // beyond the mouth + 5 deg
-  EXPECT_FALSE(s.contains(at(60.0, -25.0), ri, ro)); // upstream end
-  EXPECT_FALSE(s.contains(at(70.0, 180.0), ri, ro)); // behind the island
-  EXPECT_FALSE(s.contains(at(40.0, 0.0), ri, ro));   // on the island
-  EXPECT_FALSE(s.contains(at(100.0, 0.0), ri, ro));  // far away on the branch
+  EXPECT_FALSE(s.contains(at(60.0, 15.5), ri, ro));   // beyond the mouth + 5 deg
+  EXPECT_FALSE(s.contains(at(60.0, -25.0), ri, ro));  // upstream end
+  EXPECT_FALSE(s.contains(at(70.0, 180.0), ri, ro));  // behind the island
+  EXPECT_FALSE(s.contains(at(40.0, 0.0), ri, ro));    // on the island
+  EXPECT_FALSE(s.contains(at(100.0, 0.0), ri, ro));   // far away on the branch
   EXPECT_FALSE(s.contains(at(90.0, 5.0), ri, ro));
 }
 

@@ -57,7 +57,8 @@ TEST(SafetyCrossPoint, MatchesPrintedFormulaOnGenericLines) {
   const double ti = 0.3, tj = -1.1;
   Vec2 x;
   ASSERT_TRUE(skewed_cross_point(pi, ti, pj, tj, x));
-  const double xc = (pj.y - pi.y + std::tan(ti) * pi.x - std::tan(tj) * pj.x) / (std::tan(ti) - std::tan(tj));
+  const double xc =
+      (pj.y - pi.y + std::tan(ti) * pi.x - std::tan(tj) * pj.x) / (std::tan(ti) - std::tan(tj));
   const double yc = std::tan(ti) * (xc - pi.x) + pi.y;  // (36)
   EXPECT_NEAR(x.x, xc, 1e-9);
   EXPECT_NEAR(x.y, yc, 1e-9);
@@ -66,9 +67,11 @@ TEST(SafetyCrossPoint, MatchesPrintedFormulaOnGenericLines) {
 TEST(SafetyCrossPoint, ParallelAndAntiparallelLinesDoNotCross) {
   Vec2 x{123.0, 456.0};
   EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.0, {0.0, 3.0}, 0.0, x));
-  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.0, {10.0, 3.0}, kPi, x));  // opposite halves of a branch
+  EXPECT_FALSE(
+      skewed_cross_point({0.0, 0.0}, 0.0, {10.0, 3.0}, kPi, x));  // opposite halves of a branch
   EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.7, {1.0, 5.0}, 0.7 + kTwoPi, x));
-  EXPECT_FALSE(skewed_cross_point({0.0, 0.0}, 0.5 * kPi, {4.0, 0.0}, 0.5 * kPi, x));  // two vertical lines
+  EXPECT_FALSE(
+      skewed_cross_point({0.0, 0.0}, 0.5 * kPi, {4.0, 0.0}, 0.5 * kPi, x));  // two vertical lines
 }
 
 TEST(SafetyCrossPoint, VerticalLines) {
@@ -116,7 +119,8 @@ TEST(SafetyCircleLine, TangentLineGivesOneRoot) {
 TEST(SafetyCircleLine, LineMissingTheCircleGivesNone) {
   Vec2 out[2];
   EXPECT_EQ(circle_line_crossings(10.0, {-20.0, 10.5}, 0.0, out), 0);
-  EXPECT_EQ(circle_line_crossings(46.0, {0.0, 50.0}, deg2rad(5.0), out), 0);  // y = 50 + x tan 5deg misses r = 46
+  EXPECT_EQ(circle_line_crossings(46.0, {0.0, 50.0}, deg2rad(5.0), out),
+            0);  // y = 50 + x tan 5deg misses r = 46
 }
 
 TEST(SafetyCircleLine, RootsMatchPrintedQuadratic) {
@@ -168,7 +172,8 @@ MotionObs circular_obs(int id, double r, double phi, double v, bool entering = f
   return m;
 }
 
-SafetyResult limit(const MotionObs& ego, const std::vector<MotionObs>& obs, bool ring, bool rotating_priority = true) {
+SafetyResult limit(const MotionObs& ego, const std::vector<MotionObs>& obs, bool ring,
+                   bool rotating_priority = true) {
   return safety_limit(ego, obs, SafetyParams{}, VehicleParams{}, ring, kOuter, rotating_priority);
 }
 
@@ -286,9 +291,9 @@ double gap_to_body(const MotionObs& ego, const MotionObs& ob) {
 struct StopRun {
   double final_gap = 0.0;
   double final_v = -1.0;
-  double min_gap = 1e9;       // over the whole run
-  double first_stop_gap = -1; // gap when v first reaches 0 (-1: never)
-  double lost_gap = -1;       // gap when the obstacle first dropped out of the vicinity after being seen
+  double min_gap = 1e9;        // over the whole run
+  double first_stop_gap = -1;  // gap when v first reaches 0 (-1: never)
+  double lost_gap = -1;  // gap when the obstacle first dropped out of the vicinity after being seen
   double lost_v = -1;
   double min_F_s = 1e9;
 };
@@ -329,8 +334,8 @@ StopRun stop_before(const MotionObs& obstacle, VehicleState s, bool circular, do
 std::string describe(const StopRun& r) {
   std::ostringstream o;
   o << "final gap " << r.final_gap << " m, final v " << r.final_v << " m/s, min gap " << r.min_gap
-    << " m, first stop at gap " << r.first_stop_gap << " m, obstacle lost from the vicinity at gap " << r.lost_gap
-    << " m, v " << r.lost_v << " m/s";
+    << " m, first stop at gap " << r.first_stop_gap << " m, obstacle lost from the vicinity at gap "
+    << r.lost_gap << " m, v " << r.lost_v << " m/s";
   return o.str();
 }
 
@@ -623,8 +628,8 @@ TEST(SafetySwitches, WithoutSpiralsTheRingCrossingOfTheCuttingVehicleIsMissed) {
 
 TEST(SafetyLimit, BetweenTwoRotatingVehiclesTheLaterOneYields) {
   // two skewed (non-circular) rotating motions crossing at (20, 0)
-  MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 10.0);                 // front 15.8 m from the crossing
-  MotionObs b = straight_obs(2, {20.0, -15.0}, 0.5 * kPi, 10.0);        // front 10.8 m from it
+  MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 10.0);           // front 15.8 m from the crossing
+  MotionObs b = straight_obs(2, {20.0, -15.0}, 0.5 * kPi, 10.0);  // front 10.8 m from it
   for (bool prio : {true, false}) {
     // same speed: a arrives later and yields, b does not
     SafetyResult ra = limit(a, {b}, true, prio);
@@ -658,13 +663,16 @@ TEST(SafetyLimit, ObstaclesBeyondTheVicinityAreIgnored) {
   EXPECT_EQ(limit(ego, {straight_obs(1, {65.5, 0.0}, 0.0, 0.0)}, true).kind, ConflictKind::None);
   EXPECT_EQ(limit(ego, {straight_obs(1, {64.5, 0.0}, 0.0, 0.0)}, true).kind, ConflictKind::Leader);
   // the threshold grows with the ego's speed: at 15 m/s the 90.5 m obstacle is seen (130 m)
-  EXPECT_EQ(limit(straight_obs(0, {0.0, 0.0}, 0.0, 15.0), {straight_obs(1, {90.5, 0.0}, 0.0, 0.0)}, false).kind,
-            ConflictKind::Leader);
+  EXPECT_EQ(
+      limit(straight_obs(0, {0.0, 0.0}, 0.0, 15.0), {straight_obs(1, {90.5, 0.0}, 0.0, 0.0)}, false)
+          .kind,
+      ConflictKind::Leader);
   EXPECT_DOUBLE_EQ(sp.D0_straight + sp.D1_straight * 10.0, 90.0);
   // a crossing vehicle beyond the vicinity: no cross-point either
   const MotionObs crossing_far = straight_obs(2, {60.0, -80.0}, 0.5 * kPi, 10.0);  // 100 m away
   EXPECT_EQ(limit(ego, {crossing_far}, false).kind, ConflictKind::None);
-  const MotionObs crossing_near = straight_obs(2, {60.0, -40.0}, 0.5 * kPi, 10.0);  // 72 m away, arrives first
+  const MotionObs crossing_near =
+      straight_obs(2, {60.0, -40.0}, 0.5 * kPi, 10.0);  // 72 m away, arrives first
   EXPECT_EQ(limit(ego, {crossing_near}, false).kind, ConflictKind::CrossPoint);
 }
 
@@ -906,7 +914,8 @@ BrakingGuard braking_guard(const std::vector<VehicleState>& s, const std::vector
   const GridOf grid(s);
   BrakingGuard g;
   const std::function<double(size_t, const Body&)> depth_of =
-      depth ? std::function<double(size_t, const Body&)>([&](size_t, const Body& b) { return depth(b); })
+      depth ? std::function<double(size_t, const Body&)>(
+                  [&](size_t, const Body& b) { return depth(b); })
             : std::function<double(size_t, const Body&)>{};
   g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth_of,
                                 0.05, slack, &g.steer, lateral_accel);
@@ -1167,7 +1176,8 @@ TEST(SafetyLimit, DerivedPartGivesTheSameLimit) {
       skew(-0.7, 0.7), v(0.0, 14.0), curv(-0.05, 0.05);
   auto random_obs = [&](int id, double around) {
     const double ph = around + dphi(rng);
-    MotionObs m = straight_obs(id, r(rng) * unit(ph), ph + 0.5 * kPi + skew(rng), v(rng), id % 3 == 0);
+    MotionObs m =
+        straight_obs(id, r(rng) * unit(ph), ph + 0.5 * kPi + skew(rng), v(rng), id % 3 == 0);
     m.circular = id % 2 == 0;
     m.on_ring = id % 5 != 0;
     m.leaving = id % 7 == 0;

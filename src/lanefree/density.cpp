@@ -12,7 +12,6 @@ double polygon_area(const Vec2* poly, int n) {
   return 0.5 * std::abs(a);
 }
 
-
 namespace {
 
 // the area of the body with corners cb inside the rectangle whose counter-clockwise corners are ca
@@ -51,8 +50,8 @@ Body density_rectangle(Vec2 p, double theta, double vehicle_length, const Densit
   return r;
 }
 
-double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g, double road_sample,
-                     std::span<const Quad> corners) {
+double local_density(const Body& rect, std::span<const Body> others, const Roundabout& g,
+                     double road_sample, std::span<const Quad> corners) {
   double covered = 0.0;
   Vec2 ca[4];
   body_corners(rect, ca);  // counter-clockwise
@@ -112,7 +111,8 @@ double adaptive_speed_branch(double v_star, double rho, double rho_max, const De
   return std::max(v, dp.min_desired_speed);
 }
 
-double adaptive_speed_ring(double v_star, double r, double rho, double rho_max, const DensityParams& dp) {
+double adaptive_speed_ring(double v_star, double r, double rho, double rho_max,
+                           const DensityParams& dp) {
   if (rho <= 0.0) return v_star;
   // (19), expressed as a speed at the vehicle's radius
   const double v = std::min(v_star, r * dp.lambda_r * (1.0 / rho - 1.0 / rho_max));

@@ -31,7 +31,8 @@ double max_density(const VehicleParams& vp, const DensityParams& dp);
 // (17) on a branch: min(v*, lambda_s (1/rho - 1/rho_max)); (19) on the ring as a
 // speed: min(v*, r lambda_r (1/rho - 1/rho_max)); floored at min_desired_speed.
 double adaptive_speed_branch(double v_star, double rho, double rho_max, const DensityParams& dp);
-double adaptive_speed_ring(double v_star, double r, double rho, double rho_max, const DensityParams& dp);
+double adaptive_speed_ring(double v_star, double r, double rho, double rho_max,
+                           const DensityParams& dp);
 // (20) the entering vehicles' extra term v* (1 - rho_sec / rho_max)
 double sector_speed(double v_star, double rho_sec, double rho_max, const DensityParams& dp);
 

@@ -69,7 +69,8 @@ Roundabout::Roundabout(const GeometryDef& def) : r_in_(def.inner_radius), r_out_
     // first wedge: beyond the entry edge of k, clockwise of the first ray
     gaps_.push_back({k.n, k.entry_width, -1.0 * perp(unit(rays.front())), 0.0, true, false});
     for (size_t j = 0; j + 1 < rays.size(); ++j)
-      gaps_.push_back({perp(unit(rays[j])), 0.0, -1.0 * perp(unit(rays[j + 1])), 0.0, false, false});
+      gaps_.push_back(
+          {perp(unit(rays[j])), 0.0, -1.0 * perp(unit(rays[j + 1])), 0.0, false, false});
     // last wedge: counter-clockwise of the last ray, beyond the exit edge of k2
     gaps_.push_back({perp(unit(rays.back())), 0.0, -1.0 * k2.n, k2.exit_width, false, true});
   }
@@ -150,7 +151,6 @@ int clip_convex(const Vec2* in, int n, Vec2 nrm, double c, Vec2* out) {
 }
 
 namespace {
-
 
 Body shrunk(const Body& b, double tol) {
   if (tol <= 0.0) return b;

@@ -49,7 +49,7 @@ struct MacroSample {
   // vehicles on the ring at the sample's first step: unlike on_ring, not moved by the
   // sample's own exits and entries (decisions.md D31)
   std::int64_t on_ring_start = 0;
-  double speed_sum = 0.0;   // m/s, sum of v over ring vehicle-steps
+  double speed_sum = 0.0;  // m/s, sum of v over ring vehicle-steps
   std::int64_t ring_vehicle_steps = 0;
   std::int64_t exited = 0;    // vehicles out of the network during the sample
   std::int64_t entered = 0;   // vehicles whose reference point reached the ring for the first time

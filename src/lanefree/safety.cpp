@@ -84,8 +84,8 @@ bool ahead_on_circle(double from_phi, Vec2 x) {
 }
 
 // does the ego have to give way to the obstacle at a crossing?
-bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs, bool rotating_priority,
-            const SafetyParams& sp) {
+bool yields(const MotionObs& ego, const MotionObs& obs, double d_ego, double d_obs,
+            bool rotating_priority, const SafetyParams& sp) {
   if (!sp.crossing_priority) return true;  // as printed: every cross-point ahead binds (D16)
   if (ego.entering != obs.entering) {
     const bool ego_gives = rotating_priority ? ego.entering : obs.entering;
@@ -120,9 +120,9 @@ double band_distance_between(const Vec2 local[4], double lo, double hi, double r
   if (max_x < 0.0 || min_x > range) return 1e18;
   Vec2 a[8];
   Vec2 b[8];
-  int n = clip_convex(local, 4, {0.0, -1.0}, -hi, a);          // y <= hi
-  n = clip_convex(a, n, {0.0, 1.0}, lo, b);                    // y >= lo
-  n = clip_convex(b, n, {1.0, 0.0}, 0.0, a);                   // x >= 0
+  int n = clip_convex(local, 4, {0.0, -1.0}, -hi, a);  // y <= hi
+  n = clip_convex(a, n, {0.0, 1.0}, lo, b);            // y >= lo
+  n = clip_convex(b, n, {1.0, 0.0}, 0.0, a);           // x >= 0
   double d = 1e18;
   for (int k = 0; k < n; ++k) d = std::min(d, a[k].x);
   return d <= range ? d : 1e18;
@@ -197,8 +197,8 @@ double path_band_distance(const MotionObs& ego, const MotionObs& ob, double half
 // the whole band (bodies in that half are in its way). D80: an askew body whose
 // front is on the exit side but a corner across the median keeps the band out to
 // that corner, where it still is
-double axis_band_distance(const MotionObs& ego, double axis, const Vec2 corners[4], double half_width,
-                          double range, bool body_reach) {
+double axis_band_distance(const MotionObs& ego, double axis, const Vec2 corners[4],
+                          double half_width, double range, bool body_reach) {
   Vec2 local[4];
   const Vec2 hd = unit(axis);
   line_frame(ego.front, hd, corners, local);
@@ -284,19 +284,24 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
         cand[nc++] = x;
     } else if (!ego.circular && !ob.circular) {
       Vec2 x;
-      if (skewed_cross_point(ego.front, ego.theta_d, ob.front, ob.theta_d, x) && norm(x) <= outer_radius &&
-          ahead_on_line(ego.front, ego.theta_d, x) && ahead_on_line(ob.front, ob.theta_d, x))
+      if (skewed_cross_point(ego.front, ego.theta_d, ob.front, ob.theta_d, x) &&
+          norm(x) <= outer_radius && ahead_on_line(ego.front, ego.theta_d, x) &&
+          ahead_on_line(ob.front, ob.theta_d, x))
         cand[nc++] = x;
     } else if (ego.circular && !ob.circular) {
       Vec2 roots[2];
       const int n = circle_line_crossings(ego.front_r, ob.front, ob.theta_d, roots);
       for (int k = 0; k < n; ++k)
-        if (ahead_on_circle(ego.front_phi, roots[k]) && ahead_on_line(ob.front, ob.theta_d, roots[k])) cand[nc++] = roots[k];
+        if (ahead_on_circle(ego.front_phi, roots[k]) &&
+            ahead_on_line(ob.front, ob.theta_d, roots[k]))
+          cand[nc++] = roots[k];
     } else if (!ego.circular && ob.circular) {
       Vec2 roots[2];
       const int n = circle_line_crossings(ob.front_r, ego.front, ego.theta_d, roots);
       for (int k = 0; k < n; ++k)
-        if (ahead_on_line(ego.front, ego.theta_d, roots[k]) && ahead_on_circle(ob.front_phi, roots[k])) cand[nc++] = roots[k];
+        if (ahead_on_line(ego.front, ego.theta_d, roots[k]) &&
+            ahead_on_circle(ob.front_phi, roots[k]))
+          cand[nc++] = roots[k];
     }
     for (int k = 0; k < nc; ++k) {
       const double d_ego = norm(cand[k] - ego.front);
@@ -318,9 +323,10 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
     // D80: a leaver whose front is in its exit's mouth, still on the ring, too
     const bool axis_band = oncoming && ((ego.leaving && sp.leaver_axis_band) ||
                                         (ego.at_exit_mouth && sp.mouth_axis_band));
-    const double d_band = axis_band ? axis_band_distance(ego, ego.leaving ? ego.theta_d : ego.exit_axis,
-                                                         corners, half_band, d_leader, sp.mouth_axis_band)
-                                    : path_band_distance(ego, ob, half_band, d_leader);
+    const double d_band = axis_band
+                              ? axis_band_distance(ego, ego.leaving ? ego.theta_d : ego.exit_axis,
+                                                   corners, half_band, d_leader, sp.mouth_axis_band)
+                              : path_band_distance(ego, ob, half_band, d_leader);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);
@@ -341,9 +347,10 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
   return res;
 }
 
-std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::span<const Control> commands,
-                                    const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
-                                    double clearance, std::span<const size_t> which) {
+std::vector<int> predicted_contacts(std::span<const VehicleState> states,
+                                    std::span<const Control> commands, const SpatialGrid& grid,
+                                    const VehicleParams& vp, double dt, int steps, double clearance,
+                                    std::span<const size_t> which) {
   const size_t n = states.size();
   std::vector<int> hit(n, -1);
   if (steps <= 0) return hit;
@@ -362,8 +369,11 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
     }
     return &path[i * ks];
   };
-  auto body_now = [&](size_t i) { return Body{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width}; };
-  const double reach = no_collision_distance(vp.length, vp.width) + 2.0 * clearance + 2.0 * vp.v_max * steps * dt;
+  auto body_now = [&](size_t i) {
+    return Body{{states[i].x, states[i].y}, states[i].theta, vp.length, vp.width};
+  };
+  const double reach =
+      no_collision_distance(vp.length, vp.width) + 2.0 * clearance + 2.0 * vp.v_max * steps * dt;
   std::vector<int> near;
   auto check = [&](size_t i) {
     if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
@@ -378,7 +388,8 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::s
       const Body* pi = path_of(i);
       const Body* pj = path_of(j);
       for (size_t k = 0; k < ks; ++k) {
-        if (bodies_overlap(pi[k], grown_now_j) || bodies_overlap(pi[k], grown_body(pj[k], clearance))) {
+        if (bodies_overlap(pi[k], grown_now_j) ||
+            bodies_overlap(pi[k], grown_body(pj[k], clearance))) {
           hit[i] = jj;
           return;
         }
@@ -407,9 +418,7 @@ struct PathBody {
 void roll_to_rest(VehicleState s, Control first, double delta_after, const VehicleParams& vp,
                   double dt, std::vector<PathBody>& out) {
   out.clear();
-  auto add = [&] {
-    out.push_back({{{s.x, s.y}, s.theta, vp.length, vp.width}, unit(s.theta)});
-  };
+  auto add = [&] { out.push_back({{{s.x, s.y}, s.theta, vp.length, vp.width}, unit(s.theta)}); };
   s = step_exact(s, first, vp.length, dt, nullptr);
   add();
   const double k = curvature_from_steering(delta_after, vp.length);
@@ -458,15 +467,13 @@ int choose_creep(const VehicleState& s0, double F, std::span<const double> tries
   return -1;
 }
 
-std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
-                                       std::span<const Control> commands,
-                                       std::span<const double> wheels, const SpatialGrid& grid,
-                                       const VehicleParams& vp, double dt, double clearance,
-                                       std::span<const size_t> which,
-                                       const std::function<double(size_t, const Body&)>& offroad_depth,
-                                       double road_tolerance, double road_slack,
-                                       std::vector<double>* brake_steer, double max_lateral_accel,
-                                       WorkerPool* pool) {
+std::vector<int> braking_path_contacts(
+    std::span<const VehicleState> states, std::span<const Control> commands,
+    std::span<const double> wheels, const SpatialGrid& grid, const VehicleParams& vp, double dt,
+    double clearance, std::span<const size_t> which,
+    const std::function<double(size_t, const Body&)>& offroad_depth, double road_tolerance,
+    double road_slack, std::vector<double>* brake_steer, double max_lateral_accel,
+    WorkerPool* pool) {
   const size_t n = states.size();
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
@@ -486,9 +493,7 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       roll_to_rest(states[i], commands[i], commands[i].delta, vp, dt, commit[i]);
     return commit[i];
   };
-  auto at = [](const Path& p, size_t k) -> const PathBody& {
-    return p[std::min(k, p.size() - 1)];
-  };
+  auto at = [](const Path& p, size_t k) -> const PathBody& { return p[std::min(k, p.size() - 1)]; };
 
   // beyond this distance between reference points two bodies cannot meet with clearance
   const double touch = no_collision_distance(vp.length, vp.width) + 2.0 * clearance;
@@ -500,7 +505,8 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       const PathBody& ba = at(a, k);
       const PathBody& bb = at(b, k);
       if (norm_at_least(ba.b.p - bb.b.p, touch)) continue;
-      if (bodies_overlap(grown_body(ba.b, ba.h, c), ba.h, grown_body(bb.b, bb.h, c), bb.h)) return k;
+      if (bodies_overlap(grown_body(ba.b, ba.h, c), ba.h, grown_body(bb.b, bb.h, c), bb.h))
+        return k;
     }
     return npos;
   };
@@ -526,7 +532,8 @@ std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
       const Body now_j = body_now(j);
       // the distance first: it rejects most of what the query finds, without trigonometry
       if (norm_at_least(now_i.p - now_j.p, touch + stop_reach(i) + stop_reach(j))) continue;
-      if (bodies_overlap(now_i, h_i, now_j, unit(now_j.theta))) continue;  // in contact already: the audit has it
+      if (bodies_overlap(now_i, h_i, now_j, unit(now_j.theta)))
+        continue;  // in contact already: the audit has it
       out.push_back(j);
     }
   };

@@ -18,14 +18,15 @@ class WorkerPool;
 // What the safety controller knows of a vehicle (ego or obstacle).
 struct MotionObs {
   int id = 0;
-  Vec2 p;                // reference point (rear axle)
-  Vec2 front;            // front of the body axis
-  double theta = 0.0;    // heading
+  Vec2 p;              // reference point (rear axle)
+  Vec2 front;          // front of the body axis
+  double theta = 0.0;  // heading
   double v = 0.0;
   double theta_d = 0.0;  // desired orientation (rad): the direction of a skewed motion
-  bool circular = false; // motion class: circular (|s_d| below the threshold, on the ring) or skewed
-  bool entering = false; // still entering (entry branch or ring entering phase)
-  bool leaving = false;  // in the exit-branch phase: theta_d is the exit axis
+  bool circular =
+      false;  // motion class: circular (|s_d| below the threshold, on the ring) or skewed
+  bool entering = false;  // still entering (entry branch or ring entering phase)
+  bool leaving = false;   // in the exit-branch phase: theta_d is the exit axis
   // D80: leaving the ring with its front in its exit's mouth (within a body length
   // of the outer circle, in the exit branch's strip): exit_axis is that branch's axis
   bool at_exit_mouth = false;
@@ -43,9 +44,9 @@ struct MotionObs {
   double front_r = 0.0;      // norm(front)
   double front_phi = 0.0;    // atan2(front.y, front.x)
   double front_log_r = 0.0;  // log(front_r)
-  double ring_s = 0.0;       // angle to the counter-clockwise circle through the front (0: circular)
-  double tan_ring_s = 0.0;   // tan(ring_s)
-  Vec2 corners[4];           // of the body at p (body_corners)
+  double ring_s = 0.0;      // angle to the counter-clockwise circle through the front (0: circular)
+  double tan_ring_s = 0.0;  // tan(ring_s)
+  Vec2 corners[4];          // of the body at p (body_corners)
   double corner_r[4] = {0.0, 0.0, 0.0, 0.0};    // their norms
   double corner_phi[4] = {0.0, 0.0, 0.0, 0.0};  // and polar angles
 };
@@ -56,15 +57,16 @@ MotionObs with_derived(MotionObs m, const VehicleParams& vp);
 enum class ConflictKind { None, CrossPoint, Leader };
 
 struct SafetyResult {
-  double F_s = 1e9;     // m/s^2, upper limit on the acceleration
-  double D_o = 1e9;     // m, distance from the ego's front to the conflict point
+  double F_s = 1e9;  // m/s^2, upper limit on the acceleration
+  double D_o = 1e9;  // m, distance from the ego's front to the conflict point
   ConflictKind kind = ConflictKind::None;
-  int obstacle = -1;    // id of the vehicle that defines the conflict
+  int obstacle = -1;  // id of the vehicle that defines the conflict
 };
 
 // Cross-point of two skewed motions (35)-(36); false when parallel.
 bool skewed_cross_point(Vec2 pi, double theta_i, Vec2 pj, double theta_j, Vec2& out);
-// Crossings of a circle of radius r about the origin with a line (46)-(48); returns the number of roots.
+// Crossings of a circle of radius r about the origin with a line (46)-(48); returns the number of
+// roots.
 int circle_line_crossings(double r, Vec2 p, double theta, Vec2 out[2]);
 
 // Cross-point of two motions on the ring (decisions.md D34). A motion that keeps
@@ -77,8 +79,9 @@ bool ring_cross_point(Vec2 front_i, double s_i, Vec2 front_j, double s_j, Vec2& 
 // The safety limit for `ego`; `obstacles` excludes the ego. `ring` selects the
 // circular (D0, D1) thresholds, `outer_radius` bounds where cross-points count,
 // `rotating_priority` decides who yields at a crossing (decisions.md D16).
-SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles, const SafetyParams& sp,
-                          const VehicleParams& vp, bool ring, double outer_radius, bool rotating_priority);
+SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obstacles,
+                          const SafetyParams& sp, const VehicleParams& vp, bool ring,
+                          double outer_radius, bool rotating_priority);
 
 // Contact guard (decisions.md D21): every vehicle's commands are rolled forward
 // `steps` sampling periods with (8), everybody else doing the same. For each
@@ -88,9 +91,10 @@ SafetyResult safety_limit(const MotionObs& ego, std::span<const MotionObs> obsta
 // contact are skipped (the audit has them). `grid` indexes the current
 // reference points; neighbours are looked up within the distance two bodies
 // can close over the horizon.
-std::vector<int> predicted_contacts(std::span<const VehicleState> states, std::span<const Control> commands,
-                                    const SpatialGrid& grid, const VehicleParams& vp, double dt, int steps,
-                                    double clearance, std::span<const size_t> which);
+std::vector<int> predicted_contacts(std::span<const VehicleState> states,
+                                    std::span<const Control> commands, const SpatialGrid& grid,
+                                    const VehicleParams& vp, double dt, int steps, double clearance,
+                                    std::span<const size_t> which);
 
 // A creep of a standing or slow vehicle (decisions.md D20): does its first step
 // under `first`, then braking at F_min with the same steering until it stands,
@@ -139,15 +143,13 @@ int choose_creep(const VehicleState& s, double F, std::span<const double> tries,
 // that meets another at once gives way to the shallowest path that does not
 // (D41). With `max_lateral_accel` > 0 "full lock" is the steering that turns at
 // that lateral acceleration at the vehicle's speed, if less than delta_max (D43).
-std::vector<int> braking_path_contacts(std::span<const VehicleState> states,
-                                       std::span<const Control> commands,
-                                       std::span<const double> wheels, const SpatialGrid& grid,
-                                       const VehicleParams& vp, double dt, double clearance,
-                                       std::span<const size_t> which,
-                                       const std::function<double(size_t, const Body&)>& offroad_depth = {},
-                                       double road_tolerance = 0.0, double road_slack = 0.0,
-                                       std::vector<double>* brake_steer = nullptr,
-                                       double max_lateral_accel = 0.0,
-                                       WorkerPool* pool = nullptr);
+std::vector<int> braking_path_contacts(
+    std::span<const VehicleState> states, std::span<const Control> commands,
+    std::span<const double> wheels, const SpatialGrid& grid, const VehicleParams& vp, double dt,
+    double clearance, std::span<const size_t> which,
+    const std::function<double(size_t, const Body&)>& offroad_depth = {},
+    double road_tolerance = 0.0, double road_slack = 0.0,
+    std::vector<double>* brake_steer = nullptr, double max_lateral_accel = 0.0,
+    WorkerPool* pool = nullptr);
 
 }  // namespace lanefree

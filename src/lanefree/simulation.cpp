@@ -23,7 +23,8 @@ constexpr double kEntryMargin = deg2rad(5.0);
 }  // namespace
 
 Simulation::Simulation(std::shared_ptr<const Model> model, int threads)
-    : model_(std::move(model)), grid_(model_->extent, 20.0),
+    : model_(std::move(model)),
+      grid_(model_->extent, 20.0),
       pool_(std::make_unique<WorkerPool>(std::max(1, threads))) {
   const ScenarioDef& sc = model_->scenario;
   const Params& P = sc.params;
@@ -44,7 +45,7 @@ Simulation::Simulation(std::shared_ptr<const Model> model, int threads)
     // release position and speed when not given (decisions.md D11)
     const LateralRange lr = release_lateral_range(*model_, vd.origin, vd.destination);
     const double drawn = P.release.random_lateral && lr.hi > lr.lo ? lr.lo + (lr.hi - lr.lo) * u_lat
-                                                                  : 0.5 * bo.entry_width;
+                                                                   : 0.5 * bo.entry_width;
     t.lateral = vd.lateral.value_or(drawn);
     t.speed = vd.speed.value_or(P.speed.v_star);
     trips_.push_back(t);
@@ -52,7 +53,8 @@ Simulation::Simulation(std::shared_ptr<const Model> model, int threads)
   release_order_.resize(trips_.size());
   std::iota(release_order_.begin(), release_order_.end(), 0);
   std::stable_sort(release_order_.begin(), release_order_.end(), [&](int a, int b) {
-    return trips_[static_cast<size_t>(a)].release_time < trips_[static_cast<size_t>(b)].release_time;
+    return trips_[static_cast<size_t>(a)].release_time <
+           trips_[static_cast<size_t>(b)].release_time;
   });
   queues_.resize(static_cast<size_t>(model_->geometry.branch_count()));
   audit_.max_queue.assign(queues_.size(), 0);
@@ -211,14 +213,16 @@ bool Simulation::release_spot_free(const Trip& t) const {
   const Params& P = model_->params();
   const Branch& b = model_->geometry.branch(t.origin);
   const Vec2 p = b.end_along * b.a + t.lateral * b.n;
-  // from 0.1 m behind the release point (outward along the axis) to clear_distance ahead of the body
-  Body probe{p + 0.1 * b.a, wrap_pi(b.angle + kPi), P.vehicle.length + P.release.clear_distance + 0.1,
-             P.vehicle.width + 0.2};
+  // from 0.1 m behind the release point (outward along the axis) to clear_distance ahead of the
+  // body
+  Body probe{p + 0.1 * b.a, wrap_pi(b.angle + kPi),
+             P.vehicle.length + P.release.clear_distance + 0.1, P.vehicle.width + 0.2};
   for (size_t i = 0; i < state_.size(); ++i) {
     const Vec2 q{state_.x[i], state_.y[i]};
     if (norm_greater(q - p, 3.0 * (P.vehicle.length + P.release.clear_distance) + P.vehicle.width))
       continue;
-    if (bodies_overlap(probe, {q, state_.theta[i], P.vehicle.length, P.vehicle.width})) return false;
+    if (bodies_overlap(probe, {q, state_.theta[i], P.vehicle.length, P.vehicle.width}))
+      return false;
   }
   return true;
 }
@@ -287,7 +291,8 @@ void Simulation::update_phases() {
     const Vec2 p{state_.x[i], state_.y[i]};
     // D52: on its entry branch, a vehicle whose loop from where its rear axle will
     // cross the outer circle is tighter than it can steer goes round once more
-    if (state_.phase[i] == Phase::EntryBranch && !t.lapping() && loop_too_tight(m, t.origin, t.destination, p)) {
+    if (state_.phase[i] == Phase::EntryBranch && !t.lapping() &&
+        loop_too_tight(m, t.origin, t.destination, p)) {
       t.planned_lap = true;
       ++audit_.planned_laps;
       state_.progress[i] -= 2.0 * kPi;
@@ -321,7 +326,8 @@ void Simulation::update_phases() {
       if (P.circular.entering_reference_governor && state_.ref_offset[i] != 0.0) {
         const double e_raw = wrap_pi(pol.s - s_d);
         const double need = std::abs(e_raw) - (theta_in - kEntryMargin);
-        if (need > std::abs(state_.ref_offset[i]) && std::signbit(e_raw) == std::signbit(state_.ref_offset[i]))
+        if (need > std::abs(state_.ref_offset[i]) &&
+            std::signbit(e_raw) == std::signbit(state_.ref_offset[i]))
           state_.ref_offset[i] = std::copysign(need, e_raw);
       }
       const double e = wrap_pi(pol.s - (s_d + state_.ref_offset[i]));
@@ -342,7 +348,8 @@ void Simulation::update_phases() {
       ++audit_.missed_exits;
     };
     // D39: past its exit on the ring: round once more to the same exit
-    if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring && missed_exit(c, state_.progress[i]) &&
+    if (P.corridor.missed_exit_lap && zone_of(ph) == Zone::Ring &&
+        missed_exit(c, state_.progress[i]) &&
         !(P.corridor.exit_in_mouth && leaving_by_mouth(g, t.destination, pf, m.offsets))) {
       go_round();
       if (ph == Phase::RingExiting) ph = Phase::Rotating;
@@ -400,8 +407,8 @@ void Simulation::audit_state() {
       const Body b{{state_.x[i], state_.y[i]}, state_.theta[i], vp.length, vp.width};
       state_.offroad[i] = m.geometry.body_offroad_depth(b);
       const Corridor& c = m.corridor(t.origin, t.destination);
-      state_.in_corridor[i] = c.contains(m.geometry, b.p, state_.progress[i], t.lapping(),
-                                          t.on_planned_lap());
+      state_.in_corridor[i] =
+          c.contains(m.geometry, b.p, state_.progress[i], t.lapping(), t.on_planned_lap());
       wrong[i] = zone_of(state_.phase[i]) == Zone::Ring &&
                  wrong_way(m.geometry, b.p, state_.theta[i], state_.v[i]);
     }
@@ -520,7 +527,9 @@ void Simulation::control(std::vector<Row>& rows) {
         mo.theta_d = state_.theta[i];
       }
     } else {
-      const int b = ph == Phase::EntryBranch ? t.origin : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
+      const int b = ph == Phase::EntryBranch
+                        ? t.origin
+                        : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
       mo.theta_d = ph == Phase::EntryBranch ? g.branch(b).angle + kPi : g.branch(b).angle;
       mo.circular = false;
     }
@@ -539,7 +548,8 @@ void Simulation::control(std::vector<Row>& rows) {
     if (zone_of(state_.phase[i]) != Zone::Ring) continue;
     const Vec2 centre = Vec2{state_.x[i], state_.y[i]} + 0.5 * sigma * unit(state_.theta[i]);
     for (size_t k = 0; k < m.sectors.size(); ++k)
-      if (m.sectors[k].contains(centre, g.inner_radius(), g.outer_radius())) rho_sec[k] += vp.length * vp.width;
+      if (m.sectors[k].contains(centre, g.inner_radius(), g.outer_radius()))
+        rho_sec[k] += vp.length * vp.width;
   }
   for (size_t k = 0; k < m.sectors.size(); ++k) rho_sec[k] /= m.sectors[k].area;
 
@@ -635,11 +645,21 @@ void Simulation::control(std::vector<Row>& rows) {
     audit_.max_dev[pi] = std::max(audit_.max_dev[pi], std::abs(d.deviation));
     double theta_max = 0.0;
     switch (state_.phase[i]) {
-      case Phase::EntryBranch: theta_max = P.straight.entering.Theta_deg; break;
-      case Phase::ExitBranch: theta_max = P.straight.exiting.Theta_deg; break;
-      case Phase::RingEntering: theta_max = P.circular.entering.Theta_deg; break;
-      case Phase::Rotating: theta_max = P.circular.rotating.Theta_deg; break;
-      case Phase::RingExiting: theta_max = P.circular.exiting.Theta_deg; break;
+      case Phase::EntryBranch:
+        theta_max = P.straight.entering.Theta_deg;
+        break;
+      case Phase::ExitBranch:
+        theta_max = P.straight.exiting.Theta_deg;
+        break;
+      case Phase::RingEntering:
+        theta_max = P.circular.entering.Theta_deg;
+        break;
+      case Phase::Rotating:
+        theta_max = P.circular.rotating.Theta_deg;
+        break;
+      case Phase::RingExiting:
+        theta_max = P.circular.exiting.Theta_deg;
+        break;
     }
     if (std::abs(d.deviation) > deg2rad(theta_max)) ++audit_.dev_beyond_theta;
     audit_.accel_limit_hits += d.accel_clipped;
@@ -660,16 +680,17 @@ void Simulation::control(std::vector<Row>& rows) {
   const std::vector<size_t> released = P.safety.deadlock_release
                                            ? release_deadlocks(newF, newDelta, sense_and_decide)
                                            : std::vector<size_t>{};
-  if (!released.empty()) guard_contacts(newF, newDelta, released);  // a released creep is checked too
+  if (!released.empty())
+    guard_contacts(newF, newDelta, released);  // a released creep is checked too
   if (P.density.stop_line_lift) lift_stop_lines();
   // two-phase update: every command was computed from the same snapshot
   for (size_t i = 0; i < n; ++i) {
     state_.F[i] = newF[i];
     state_.delta[i] = newDelta[i];
-    rows.push_back({trips_[static_cast<size_t>(state_.trip[i])].id, state_.x[i], state_.y[i], state_.theta[i],
-                    state_.v[i], state_.F[i], state_.delta[i], state_.phase[i], state_.s_d[i],
-                    state_.in_corridor[i] != 0, state_.offroad[i], state_.v_desired[i], state_.conflict[i],
-                    state_.conflict_with[i]});
+    rows.push_back({trips_[static_cast<size_t>(state_.trip[i])].id, state_.x[i], state_.y[i],
+                    state_.theta[i], state_.v[i], state_.F[i], state_.delta[i], state_.phase[i],
+                    state_.s_d[i], state_.in_corridor[i] != 0, state_.offroad[i],
+                    state_.v_desired[i], state_.conflict[i], state_.conflict_with[i]});
   }
 }
 
@@ -692,7 +713,8 @@ int release_rank(Phase p) {
 }  // namespace
 
 template <class Decide>
-std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF, std::vector<double>& newDelta,
+std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF,
+                                                  std::vector<double>& newDelta,
                                                   Decide&& decide_for) {
   std::vector<size_t> released;
   std::vector<int> near;
@@ -827,7 +849,9 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
       const Phase ph = state_.phase[i];
       if (!keep_median || (ph != Phase::EntryBranch && ph != Phase::ExitBranch)) return road;
       const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
-      const int br = ph == Phase::EntryBranch ? t.origin : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
+      const int br = ph == Phase::EntryBranch
+                         ? t.origin
+                         : (state_.leaving_by[i] >= 0 ? state_.leaving_by[i] : t.destination);
       return std::max(road, median_depth(m.geometry, br, ph == Phase::EntryBranch, b));
     };
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
@@ -845,7 +869,8 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
       newF[i] = vp.F_min;
       if (steer) newDelta[i] = brake_steer[i];
       state_.conflict[i] = kContactConflict;
-      state_.conflict_with[i] = trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(hit[i])])].id;
+      state_.conflict_with[i] =
+          trips_[static_cast<size_t>(state_.trip[static_cast<size_t>(hit[i])])].id;
       ++audit_.contact_guard_brakes;
     }
   }

@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "lanefree/controllers.hpp"
-#include "lanefree/driver.hpp"
-#include "lanefree/model.hpp"
 #include "lanefree/corridor.hpp"
 #include "lanefree/density.hpp"
+#include "lanefree/driver.hpp"
 #include "lanefree/geometry.hpp"
+#include "lanefree/model.hpp"
 #include "lanefree/orientation.hpp"
 #include "lanefree/parallel.hpp"
 #include "lanefree/params.hpp"
@@ -40,8 +40,8 @@ struct Trip {
   double entered_time = std::numeric_limits<double>::quiet_NaN();
   double exit_time = std::numeric_limits<double>::quiet_NaN();
   int exit_branch = -1;
-  double queued = 0.0;    // s spent waiting at the branch end before release
-  double distance = 0.0;  // m driven
+  double queued = 0.0;          // s spent waiting at the branch end before release
+  double distance = 0.0;        // m driven
   int corridor_violations = 0;  // steps with the reference point outside the corridor
   int offroad_steps = 0;        // steps with the body off the road beyond tolerance
   int missed_exits = 0;         // times it passed its exit on the ring and went round again (D39)
@@ -50,7 +50,9 @@ struct Trip {
   // once more by plan, as after a missed exit but not counted as one (D52)
   bool planned_lap = false;
   bool lapping() const { return missed_exits > 0 || planned_lap; }  // going round again (D39)
-  bool on_planned_lap() const { return planned_lap && missed_exits == 0; }  // no exit missed since (D52)
+  bool on_planned_lap() const {
+    return planned_lap && missed_exits == 0;
+  }  // no exit missed since (D52)
 };
 
 // Hot, contiguous per-vehicle state of the vehicles now on the network
@@ -60,13 +62,13 @@ struct WorldState {
   std::int64_t step = 0;
   std::vector<double> x, y, theta, v;  // state of (1)
   std::vector<double> F, delta;        // controls applied from t to t + dt
-  std::vector<double> progress;        // rad, unwrapped counter-clockwise angle from the origin axis
-  std::vector<double> s_d;             // rad, desired deviation used this step (ring phases)
-  std::vector<double> ref_offset;      // rad, entering hand-over offset added to s_d (decisions.md D5)
-  std::vector<double> ref_decay;       // rad per metre driven at which ref_offset returns to 0
+  std::vector<double> progress;    // rad, unwrapped counter-clockwise angle from the origin axis
+  std::vector<double> s_d;         // rad, desired deviation used this step (ring phases)
+  std::vector<double> ref_offset;  // rad, entering hand-over offset added to s_d (decisions.md D5)
+  std::vector<double> ref_decay;   // rad per metre driven at which ref_offset returns to 0
   std::vector<Phase> phase;
-  std::vector<int> trip;         // index into the trip table
-  std::vector<int> leaving_by;   // branch the vehicle is leaving by (-1 until it leaves the ring)
+  std::vector<int> trip;        // index into the trip table
+  std::vector<int> leaving_by;  // branch the vehicle is leaving by (-1 until it leaves the ring)
   std::vector<std::uint8_t> in_corridor;  // audit of this step: reference point inside its corridor
   std::vector<double> offroad;            // audit of this step: m the body reaches off the road
   std::vector<double> v_desired;          // adaptive desired speed of this step
@@ -81,45 +83,48 @@ struct WorldState {
 
 // The project's own audit, accumulated over the run.
 struct Audit {
-  std::int64_t collision_events = 0;    // pairs that start to overlap
-  std::int64_t collision_steps = 0;     // pair-steps spent overlapping
-  double max_overlap_depth = 0.0;       // m
-  std::int64_t offroad_steps = 0;       // vehicle-steps with the body off the road beyond tolerance
-  double max_offroad_depth = 0.0;       // m
-  std::int64_t corridor_violations = 0; // vehicle-steps with the reference point outside its corridor
+  std::int64_t collision_events = 0;  // pairs that start to overlap
+  std::int64_t collision_steps = 0;   // pair-steps spent overlapping
+  double max_overlap_depth = 0.0;     // m
+  std::int64_t offroad_steps = 0;     // vehicle-steps with the body off the road beyond tolerance
+  double max_offroad_depth = 0.0;     // m
+  std::int64_t corridor_violations =
+      0;  // vehicle-steps with the reference point outside its corridor
   std::int64_t wrong_exits = 0;
   // vehicle-steps moving against the circulation on the ring: a vehicle in a ring
   // phase with its reference point inside the outer circle, v > 0 and the heading
   // more than 105 deg from the counter-clockwise tangent (|s| > pi/2 + 15 deg in
   // (4), wrong_way()); entering and leaving vehicles cross the circulation radially
   std::int64_t wrong_way_steps = 0;
-  std::int64_t missed_exits = 0;        // ring vehicles that passed their exit: one more lap (D39)
-  std::int64_t planned_laps = 0;        // trips that chose one more lap on the entry branch (D52, D68)
-  std::int64_t unfinished = 0;          // filled at the end: trips not out (released or not)
+  std::int64_t missed_exits = 0;  // ring vehicles that passed their exit: one more lap (D39)
+  std::int64_t planned_laps = 0;  // trips that chose one more lap on the entry branch (D52, D68)
+  std::int64_t unfinished = 0;    // filled at the end: trips not out (released or not)
   std::int64_t not_released = 0;
   double max_speed = 0.0;
   double min_speed = std::numeric_limits<double>::infinity();
-  std::int64_t accel_limit_hits = 0;    // vehicle-steps with F clipped to [F_min, F_max]
-  std::int64_t steer_limit_hits = 0;    // vehicle-steps with delta clipped to +-delta_max
-  std::int64_t speed_cap_hits = 0;      // vehicle-steps where F was capped so v stays <= v_max
-  std::int64_t boundary_active = 0;     // vehicle-steps where a boundary controller bound the steering
-  std::int64_t bounds_crossed = 0;      // vehicle-steps with crossing bounds (D10)
-  std::int64_t stopped_in_step = 0;     // vehicle-steps where braking reached v = 0 inside the step
-  std::int64_t numerical_issues = 0;    // non-finite controller outputs replaced by safe values
-  std::int64_t containment_stops = 0;  // vehicle-steps braked because the front axle was off the road (D50)
+  std::int64_t accel_limit_hits = 0;  // vehicle-steps with F clipped to [F_min, F_max]
+  std::int64_t steer_limit_hits = 0;  // vehicle-steps with delta clipped to +-delta_max
+  std::int64_t speed_cap_hits = 0;    // vehicle-steps where F was capped so v stays <= v_max
+  std::int64_t boundary_active = 0;  // vehicle-steps where a boundary controller bound the steering
+  std::int64_t bounds_crossed = 0;   // vehicle-steps with crossing bounds (D10)
+  std::int64_t stopped_in_step = 0;  // vehicle-steps where braking reached v = 0 inside the step
+  std::int64_t numerical_issues = 0;  // non-finite controller outputs replaced by safe values
+  std::int64_t containment_stops =
+      0;  // vehicle-steps braked because the front axle was off the road (D50)
   // orientation deviation from the desired one, per phase (rad)
   double max_dev[5] = {0, 0, 0, 0, 0};
-  std::int64_t dev_beyond_theta = 0;    // vehicle-steps with |deviation| > that phase's Theta
+  std::int64_t dev_beyond_theta = 0;  // vehicle-steps with |deviation| > that phase's Theta
   std::int64_t first_collision_step = -1;
   std::int64_t vehicle_steps = 0;
-  std::int64_t neighbor_pairs = 0;      // ego-neighbour pairs evaluated by the controllers
-  std::int64_t safety_active = 0;       // vehicle-steps where the safety controller lowered F
-  std::int64_t deadlock_releases = 0;   // vehicle-steps released from a mutual hold (D20)
-  std::int64_t contact_guard_brakes = 0; // vehicle-steps braked at F_min by the contact guard (D21)
+  std::int64_t neighbor_pairs = 0;     // ego-neighbour pairs evaluated by the controllers
+  std::int64_t safety_active = 0;      // vehicle-steps where the safety controller lowered F
+  std::int64_t deadlock_releases = 0;  // vehicle-steps released from a mutual hold (D20)
+  std::int64_t contact_guard_brakes =
+      0;  // vehicle-steps braked at F_min by the contact guard (D21)
   std::int64_t stop_lines_lifted =
-      0;  // entering vehicles let past the stop line for a ring vehicle (D19)
-  std::vector<int> max_queue;           // per entrance, vehicles waiting at the branch end
-  double queue_vehicle_seconds = 0.0;   // total waiting time at the branch ends
+      0;                       // entering vehicles let past the stop line for a ring vehicle (D19)
+  std::vector<int> max_queue;  // per entrance, vehicles waiting at the branch end
+  double queue_vehicle_seconds = 0.0;  // total waiting time at the branch ends
 };
 
 // One row of output: state at t and the controls applied from t to t + dt.
@@ -130,9 +135,9 @@ struct Row {
   double s_d;
   bool in_corridor;
   double offroad;
-  double v_desired;    // adaptive desired speed (17)-(20) used this step
-  int conflict;        // 0 none, 1 cross-point, 2 leader, 3 contact guard: what F was lowered for
-  int conflict_with;   // id of the vehicle behind that conflict, -1 if none
+  double v_desired;   // adaptive desired speed (17)-(20) used this step
+  int conflict;       // 0 none, 1 cross-point, 2 leader, 3 contact guard: what F was lowered for
+  int conflict_with;  // id of the vehicle behind that conflict, -1 if none
 };
 
 // D19: the vehicles held at the stop line (`line_held`, not yet `line_lifted`)
