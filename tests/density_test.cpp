@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/generator.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
@@ -324,5 +325,65 @@ TEST_F(DensityEtoile, GivenCornersGiveTheSameDensity) {
   EXPECT_GT(dense, 50);
 }
 
+// ---------------------------------------------------------------- road share, row by row
+
+// local_density counts a row of road samples at once where the row's segment lies
+// wholly in the ring annulus, wholly in the island or wholly in one branch strip
+// (with a margin); the result must be the one of testing every sample with
+// on_road. Checked bit for bit on rectangles drawn across generated roundabouts:
+// one body inside the rectangle, so rho = its area / the road area.
+TEST(DensityRoadShare, RowShortcutsGiveTheSampleBySampleCount) {
+  const DensityParams dp;
+  const VehicleParams vp;
+  constexpr double kSample = 2.0;  // m, as the driver samples
+  std::mt19937_64 rng(20261218);
+  std::uniform_real_distribution<double> unit01(0.0, 1.0);
+  int rows_on_edge = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    const Roundabout g(generate_roundabout(seed));
+    for (int k = 0; k < 200; ++k) {
+      // around the ring and out along the branches, any heading
+      const double r =
+          g.inner_radius() - 20.0 + unit01(rng) * (g.outer_radius() - g.inner_radius() + 80.0);
+      const Vec2 p = r * unit(2.0 * kPi * unit01(rng));
+      const double theta = 2.0 * kPi * unit01(rng);
+      const Body rect = density_rectangle(p, theta, vp.length, dp);
+      const Vec2 h = unit(theta);
+      // one car in the middle of the rectangle, wholly inside it
+      const Body car{rect.p + 0.5 * dp.L * h, theta, vp.length, vp.width};
+      const Body others[1] = {car};
+      // the reference: every sample point tried on the whole road
+      const int nl = std::max(1, static_cast<int>(std::round(rect.length / kSample)));
+      const int nw = std::max(1, static_cast<int>(std::round(rect.width / kSample)));
+      const Vec2 n = perp(h);
+      int on = 0;
+      for (int i = 0; i < nl; ++i) {
+        const Vec2 along = rect.p + ((i + 0.5) * rect.length / nl) * h;
+        int row = 0;
+        for (int j = 0; j < nw; ++j)
+          row += g.on_road(along + ((j + 0.5) * rect.width / nw - 0.5 * rect.width) * n);
+        on += row;
+        rows_on_edge += row > 0 && row < nw;
+      }
+      const double road_area = rect.length * rect.width * on / (nl * nw);
+      const double covered = rectangle_overlap_area(rect, car);
+      const double expected = road_area <= 0.0 ? 1.0 : std::min(1.0, covered / road_area);
+      EXPECT_EQ(local_density(rect, others, g, kSample), expected)
+          << "seed " << seed << " sample " << k;
+    }
+  }
+  EXPECT_GT(rows_on_edge, 100) << "the draw must cross road edges row by row";
+}
+
+TEST_F(DensityEtoile, SectorHoldsAnAngleAsItContainsThePoint) {
+  const Roundabout& g = geometry();
+  const Sector s = entry_sector(g, 0, dp);
+  for (double deg = -180.0; deg < 180.0; deg += 0.7) {
+    const Vec2 p = 70.0 * unit(deg2rad(deg));
+    EXPECT_EQ(s.contains(p, 46.0, 84.0), s.holds_angle(std::atan2(p.y, p.x))) << deg;
+  }
+}
+
 }  // namespace
+
 }  // namespace lanefree

@@ -280,6 +280,33 @@ TEST(GeometryBodyOnRoad, RingAndIsland) {
   EXPECT_FALSE(g.body_on_road(small, 0.02));
 }
 
+// body_offroad_depth answers 0 at once for a body well inside the ring annulus
+// (every corner inside the outer circle, the disk about its centre clear of the
+// island); the two edges of that shortcut still see the least excursion
+TEST(GeometryBodyOnRoad, TheAnnulusShortcutMissesNoExcursion) {
+  const Roundabout& g = etoile();
+  // tangential at the ring's middle: on the road, whatever the angle
+  for (double deg = 0.0; deg < 360.0; deg += 7.5)
+    EXPECT_DOUBLE_EQ(g.body_offroad_depth(body_at(polar_pt(65.0, deg), deg2rad(deg + 90.0))), 0.0)
+        << deg;
+  // a corner 0.1 mm beyond the outer circle in the Champs-Elysees / Friedland gap
+  // (15 deg), heading radially out: the front corners are the farthest points
+  const double r_front = std::sqrt(std::pow(kRout + 1e-4, 2) - 0.25 * kW * kW);
+  const Body just_out = body_at(polar_pt(r_front - kL, 15.0), deg2rad(15.0));
+  EXPECT_NEAR(g.body_offroad_depth(just_out), 1e-4, 1e-9);
+  // the inner side dips 1 cm into the island at its middle while all four corners
+  // stay outside R_in (a tangential body whose side's midpoint is nearest the
+  // centre): the chord between two corners, not a corner, is off the road
+  const double side = kRin - 0.01;  // distance of the inner side's line from the centre
+  const Vec2 t = unit(deg2rad(200.0 + 90.0));
+  const Vec2 rear = polar_pt(side + 0.5 * kW, 200.0) - 0.5 * kL * t;
+  const Body chord = body_at(rear, deg2rad(200.0 + 90.0));
+  Vec2 c[4];
+  body_corners(chord, c);
+  for (const Vec2& q : c) ASSERT_GT(norm(q), kRin);
+  EXPECT_NEAR(g.body_offroad_depth(chord), 0.01, 1e-9);
+}
+
 TEST(GeometryBodyOnRoad, OuterCircleMouthsAndGaps) {
   const Roundabout& g = etoile();
   // straddling the outer circle inside the Champs-Elysees mouth (entry half):

@@ -17,6 +17,7 @@
 #include "lanefree/collision.hpp"
 #include "lanefree/geometry.hpp"
 #include "lanefree/math.hpp"
+#include "lanefree/parallel.hpp"
 #include "lanefree/params.hpp"
 #include "lanefree/spatial_grid.hpp"
 #include "lanefree/vehicle_model.hpp"
@@ -920,6 +921,49 @@ BrakingGuard braking_guard(const std::vector<VehicleState>& s, const std::vector
   g.hit = braking_path_contacts(s, u, wheels, grid.grid, VehicleParams{}, 0.1, 0.05, {}, depth_of,
                                 0.05, slack, &g.steer, lateral_accel);
   return g;
+}
+
+// The guard's paths are rolled on demand by whichever worker needs one first,
+// into room kept from call to call (D81): the flags and the chosen steerings are
+// the same at every thread count, with or without the kept room, on dense
+// random scenes of changing size.
+TEST(BrakingPathGuard, SameAnswerAtEveryThreadCountAndWithKeptRoom) {
+  std::mt19937_64 rng(36);
+  std::uniform_real_distribution<double> pos(-40.0, 40.0), ang(-kPi, kPi), speed(0.0, 12.0),
+      accel(-4.0, 0.6), steer(-0.6, 0.6);
+  BrakingPathScratch kept1, kept2, kept4;
+  WorkerPool two(2), four(4);
+  const VehicleParams vp;
+  int flagged = 0;
+  for (int scene = 0; scene < 40; ++scene) {
+    const size_t n = 20 + static_cast<size_t>(scene % 7) * 15;
+    std::vector<VehicleState> s(n);
+    std::vector<Control> u(n);
+    std::vector<double> wheels(n);
+    for (size_t i = 0; i < n; ++i) {
+      s[i] = {pos(rng), pos(rng), ang(rng), speed(rng)};
+      u[i] = {accel(rng), steer(rng)};
+      wheels[i] = steer(rng);
+    }
+    const GridOf grid(s);
+    const std::function<double(size_t, const Body&)> depth = [](size_t, const Body& b) {
+      return std::max(0.0, std::abs(b.p.y) - 45.0);  // a road 90 m wide
+    };
+    auto guard = [&](WorkerPool* pool, BrakingPathScratch* room, std::vector<double>& steering) {
+      return braking_path_contacts(s, u, wheels, grid.grid, vp, 0.1, 0.05, {}, depth, 0.05, 0.1,
+                                   &steering, 8.0, pool, room);
+    };
+    std::vector<double> st0, st1, st2, st4;
+    const std::vector<int> h0 = guard(nullptr, nullptr, st0);
+    EXPECT_EQ(guard(nullptr, &kept1, st1), h0) << scene;
+    EXPECT_EQ(guard(&two, &kept2, st2), h0) << scene;
+    EXPECT_EQ(guard(&four, &kept4, st4), h0) << scene;
+    EXPECT_EQ(st1, st0) << scene;
+    EXPECT_EQ(st2, st0) << scene;
+    EXPECT_EQ(st4, st0) << scene;
+    flagged += static_cast<int>(std::count_if(h0.begin(), h0.end(), [](int h) { return h >= 0; }));
+  }
+  EXPECT_GT(flagged, 100) << "the scenes must be dense enough to flag vehicles";
 }
 
 TEST(BrakingPathGuard, SeesTheWholeStoppingDistanceNotAHorizon) {

@@ -1,6 +1,7 @@
 #include "lanefree/density.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -85,10 +86,54 @@ double local_density(const Body& rect, std::span<const Body> others, const Round
   // only the branches that the rectangle meets can hold a sample (1 mm: far
   // above the rounding of a sample point against the corners)
   const std::uint64_t near_branches = g.branches_meeting(ca, 4, kMargin);
+  // a row of samples on a segment that lies wholly in the ring annulus (both ends
+  // inside the outer circle, the segment clear of the island, by a margin far
+  // above the rounding of a sample point) is on the road sample by sample; one
+  // wholly inside the island is off it
+  constexpr double kRowMargin = 1e-6;  // m
+  const double r_far = g.outer_radius() - kRowMargin;
+  const double r_near = g.inner_radius() + kRowMargin;
+  const double r_island = g.inner_radius() - kRowMargin;
+  const double w_first = 0.5 / nw * rect.width - 0.5 * rect.width;
+  const double w_last = (nw - 0.5) / nw * rect.width - 0.5 * rect.width;
   int on = 0;
   for (int i = 0; i < nl; ++i) {
     const double l = (i + 0.5) * rect.length / nl;
     const Vec2 along = rect.p + l * h;  // the sample is rect.p + l h + w n, summed in that order
+    const Vec2 e0 = along + w_first * n;
+    const Vec2 e1 = along + w_last * n;
+    const double r0 = dot(e0, e0);
+    const double r1 = dot(e1, e1);
+    // the point of the row's segment nearest the centre: beyond the island by
+    // the margin, no sample of the row is in it
+    const Vec2 d = e1 - e0;
+    const double dd = dot(d, d);
+    const double t = dd > 0.0 ? std::clamp(-dot(e0, d) / dd, 0.0, 1.0) : 0.0;
+    const Vec2 q = e0 + t * d;
+    const bool off_island = dot(q, q) >= r_near * r_near;
+    if (off_island && r0 <= r_far * r_far && r1 <= r_far * r_far) {
+      on += nw;
+      continue;
+    }
+    if (r0 <= r_island * r_island && r1 <= r_island * r_island) continue;
+    // off the island with both ends well inside one strip of the mask: the strip
+    // is convex, so every sample of the row is in it
+    bool in_one_strip = false;
+    if (off_island && g.branches().size() <= 64) {
+      for (std::uint64_t m = near_branches; m != 0 && !in_one_strip; m &= m - 1) {
+        const Branch& b = g.branch(std::countr_zero(m));
+        auto inside = [&](Vec2 e) {
+          const double lat = b.lateral(e);
+          return b.along(e) > kRowMargin && lat >= -b.exit_width + kRowMargin &&
+                 lat <= b.entry_width - kRowMargin;
+        };
+        in_one_strip = inside(e0) && inside(e1);
+      }
+    }
+    if (in_one_strip) {
+      on += nw;
+      continue;
+    }
     for (int j = 0; j < nw; ++j) {
       const double w = (j + 0.5) * rect.width / nw - 0.5 * rect.width;
       if (g.on_road_among(along + w * n, near_branches)) ++on;
@@ -127,8 +172,10 @@ double sector_speed(double v_star, double rho_sec, double rho_max, const Density
 bool Sector::contains(Vec2 p, double r_in, double r_out) const {
   const double r2 = dot(p, p);
   if (r2 < r_in * r_in || r2 > r_out * r_out) return false;
-  return wrap_2pi(std::atan2(p.y, p.x) - from) <= span;
+  return holds_angle(std::atan2(p.y, p.x));
 }
+
+bool Sector::holds_angle(double phi) const { return wrap_2pi(phi - from) <= span; }
 
 Sector entry_sector(const Roundabout& g, int branch, const DensityParams& dp) {
   const Branch& b = g.branch(branch);

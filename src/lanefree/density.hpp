@@ -42,6 +42,8 @@ struct Sector {
   double span = 0.0;  // rad, counter-clockwise extent
   double area = 0.0;  // m^2
   bool contains(Vec2 p, double r_in, double r_out) const;
+  // a point at polar angle phi between the circles is in the sector
+  bool holds_angle(double phi) const;
 };
 Sector entry_sector(const Roundabout& g, int branch, const DensityParams& dp);
 

@@ -185,6 +185,19 @@ bool Roundabout::body_on_road(const Body& body, double tolerance) const {
 double Roundabout::body_offroad_depth(const Body& body) const {
   Vec2 corners[4];
   body_corners(body, corners);
+  // a body well inside the ring annulus is on the road: every corner inside the
+  // outer circle (so no wedge below has a point beyond it) and the body's disk
+  // about its centre clear of the island; the margin is far above rounding, so
+  // what is skipped would have given 0 as well
+  {
+    constexpr double kMargin = 1e-9;  // m
+    const Vec2 mid = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
+    const double half_diagonal = 0.5 * std::hypot(body.length, body.width);
+    const double r_far = r_out_ - kMargin;
+    bool inside = norm(mid) - half_diagonal >= r_in_ + kMargin;
+    for (const Vec2& q : corners) inside = inside && dot(q, q) <= r_far * r_far;
+    if (inside) return 0.0;
+  }
   // the island: how far the body reaches inside R_in
   double depth = std::max(0.0, r_in_ - point_polygon_distance({0.0, 0.0}, corners, 4));
   Vec2 a[8];

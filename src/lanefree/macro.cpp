@@ -54,6 +54,7 @@ MacroObserver::MacroObserver(MacroLayout layout, double interval, double dt, std
       dt_(dt),
       entrances_(entrances) {
   assert(dt > 0.0 && interval > 0.0);
+  for (const double a : layout_.detector_angles) detector_units_.push_back(unit(a));
 }
 
 bool MacroObserver::on_ring(double x, double y) const {
@@ -75,7 +76,7 @@ void MacroObserver::move(Track& tr, double x, double y, MacroSample& into) {
   // goes from the clockwise side of its line (p . n < 0, n the left normal of the
   // detector direction u) to the other side (>= 0) at a radius within [R_in, R_out]
   for (std::size_t k = 0; k < layout_.detector_angles.size(); ++k) {
-    const Vec2 u = unit(layout_.detector_angles[k]);
+    const Vec2 u = detector_units_[k];
     const Vec2 n = perp(u);
     const Vec2 p0{tr.x, tr.y};
     const Vec2 p1{x, y};

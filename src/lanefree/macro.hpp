@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/math.hpp"
+
 namespace lanefree {
 
 // What the observer sees of one vehicle: its reference point and speed.
@@ -91,6 +93,7 @@ class MacroObserver {
   void open_sample(double t);
 
   MacroLayout layout_;
+  std::vector<Vec2> detector_units_;  // unit(detector angle), once
   std::int64_t steps_per_sample_;
   double dt_;
   std::size_t entrances_;

@@ -57,13 +57,19 @@ inline Vec2 unit(double angle) { return {std::cos(angle), std::sin(angle)}; }
 inline constexpr Vec2 perp(Vec2 a) { return {-a.y, a.x}; }
 
 // wrap to (-pi, pi]
+// (fmod is exact and returns x itself for 0 <= x < y: the common case skips it
+// with the same result)
 inline double wrap_pi(double a) {
-  a = std::fmod(a + kPi, kTwoPi);
-  if (a <= 0.0) a += kTwoPi;
-  return a - kPi;
+  double b = a + kPi;
+  if (!(b > 0.0 && b < kTwoPi)) {
+    b = std::fmod(b, kTwoPi);
+    if (b <= 0.0) b += kTwoPi;
+  }
+  return b - kPi;
 }
 // wrap to [0, 2pi)
 inline double wrap_2pi(double a) {
+  if (a >= 0.0 && a < kTwoPi) return a;
   a = std::fmod(a, kTwoPi);
   if (a < 0.0) a += kTwoPi;
   if (a >= kTwoPi) a -= kTwoPi;

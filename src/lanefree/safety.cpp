@@ -1,7 +1,12 @@
 #include "lanefree/safety.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <thread>
 
 #include "lanefree/collision.hpp"
 #include "lanefree/geometry.hpp"
@@ -406,19 +411,55 @@ std::vector<int> predicted_contacts(std::span<const VehicleState> states,
 
 namespace {
 
-// one body of a path with its unit(theta), computed once
+// one body of a path: its reference point and heading (its length and width are
+// the vehicle's); unit(theta) is computed only where two paths come close
 struct PathBody {
-  Body b;
-  Vec2 h;
+  Vec2 p;
+  double theta = 0.0;
 };
+
+Body body_of(const PathBody& b, const VehicleParams& vp) {
+  return {b.p, b.theta, vp.length, vp.width};
+}
+
+// a path's bodies and the box that holds their reference points
+struct Path {
+  std::vector<PathBody> bodies;
+  double x0 = 0.0, x1 = 0.0, y0 = 0.0, y1 = 0.0;
+};
+
+// true when no reference point of `a` comes within `r` of one of `b` at any step:
+// the boxes are at least r apart along x or y (with a margin far above rounding)
+bool boxes_apart(const Path& a, const Path& b, double r) {
+  constexpr double kMargin = 1e-6;  // m
+  const double gap = std::max({a.x0 - b.x1, b.x0 - a.x1, a.y0 - b.y1, b.y0 - a.y1});
+  return gap >= r + kMargin;
+}
+
+// true when every reference point of `a` is at least `r` from `p`
+bool box_far_from(const Path& a, Vec2 p, double r) {
+  constexpr double kMargin = 1e-6;  // m
+  const double dx = std::max({a.x0 - p.x, 0.0, p.x - a.x1});
+  const double dy = std::max({a.y0 - p.y, 0.0, p.y - a.y1});
+  return norm_at_least({dx, dy}, r + kMargin);
+}
 
 // the bodies of a vehicle that applies `first` for one step, then brakes at
 // F_min with steering `delta_after` until it stands: steps 1.., never empty
 // (the last one stands for all later steps)
 void roll_to_rest(VehicleState s, Control first, double delta_after, const VehicleParams& vp,
-                  double dt, std::vector<PathBody>& out) {
+                  double dt, Path& path) {
+  std::vector<PathBody>& out = path.bodies;
   out.clear();
-  auto add = [&] { out.push_back({{{s.x, s.y}, s.theta, vp.length, vp.width}, unit(s.theta)}); };
+  path.x0 = path.x1 = s.x;
+  path.y0 = path.y1 = s.y;
+  auto add = [&] {
+    out.push_back({{s.x, s.y}, s.theta});
+    path.x0 = std::min(path.x0, s.x);
+    path.x1 = std::max(path.x1, s.x);
+    path.y0 = std::min(path.y0, s.y);
+    path.y1 = std::max(path.y1, s.y);
+  };
   s = step_exact(s, first, vp.length, dt, nullptr);
   add();
   const double k = curvature_from_steering(delta_after, vp.length);
@@ -430,14 +471,39 @@ void roll_to_rest(VehicleState s, Control first, double delta_after, const Vehic
 
 }  // namespace
 
+namespace {
+// a path slot of braking_path_contacts: the call's epoch e marks it being rolled
+// (2e + 1) or ready (2e + 2); any smaller value is an empty slot left from an
+// earlier call, so the slots need no clearing between calls. One cache line each:
+// two workers do not write to one
+struct alignas(64) PathSlot {
+  std::atomic<std::uint64_t> state{0};
+  const Path* path = nullptr;  // set before the state turns ready
+};
+}  // namespace
+
+struct BrakingPathScratch::Paths {
+  // per worker, the paths it rolled: a worker writes only into its own (stable
+  // addresses, the capacity kept from call to call)
+  std::vector<std::deque<Path>> pools;
+  // the braking and commit slots of each vehicle index, kept from call to call
+  std::unique_ptr<PathSlot[]> braking, commit;
+  size_t slots = 0;
+  std::uint64_t epoch = 0;
+};
+BrakingPathScratch::BrakingPathScratch() : paths(std::make_unique<Paths>()) {}
+BrakingPathScratch::~BrakingPathScratch() = default;
+BrakingPathScratch::BrakingPathScratch(BrakingPathScratch&&) noexcept = default;
+BrakingPathScratch& BrakingPathScratch::operator=(BrakingPathScratch&&) noexcept = default;
+
 bool creep_touches(const VehicleState& s0, Control first, const VehicleParams& vp, double dt,
                    std::span<const Body> others) {
   const Body now{{s0.x, s0.y}, s0.theta, vp.length, vp.width};
-  std::vector<PathBody> path;
+  Path path;
   roll_to_rest(s0, first, first.delta, vp, dt, path);
-  for (const PathBody& body : path)
+  for (const PathBody& body : path.bodies)
     for (const Body& o : others)
-      if (!bodies_overlap(now, o) && bodies_overlap(body.b, o)) return true;
+      if (!bodies_overlap(now, o) && bodies_overlap(body_of(body, vp), o)) return true;
   return false;
 }
 
@@ -472,40 +538,89 @@ std::vector<int> braking_path_contacts(
     std::span<const double> wheels, const SpatialGrid& grid, const VehicleParams& vp, double dt,
     double clearance, std::span<const size_t> which,
     const std::function<double(size_t, const Body&)>& offroad_depth, double road_tolerance,
-    double road_slack, std::vector<double>* brake_steer, double max_lateral_accel,
-    WorkerPool* pool) {
+    double road_slack, std::vector<double>* brake_steer, double max_lateral_accel, WorkerPool* pool,
+    BrakingPathScratch* scratch) {
   const size_t n = states.size();
   std::vector<int> hit(n, -1);
   if (brake_steer != nullptr) brake_steer->assign(wheels.begin(), wheels.end());
   const double brake = vp.F_min;
-  // paths (roll_to_rest), rolled when first needed: empty = not rolled yet
-  using Path = std::vector<PathBody>;
-  std::vector<Path> braking(n), commit(n);
+  // paths (roll_to_rest), rolled when first needed, by whichever thread needs one
+  // first, into that worker's own pool: in each call a slot goes from empty to
+  // being rolled to ready once. A path depends on the snapshot alone, so which
+  // thread rolls it changes no body of it
+  BrakingPathScratch local;
+  BrakingPathScratch::Paths& room = *(scratch != nullptr ? scratch : &local)->paths;
+  const size_t workers = pool != nullptr ? static_cast<size_t>(pool->threads()) : 1;
+  if (room.pools.size() < workers) room.pools.resize(workers);
+  // one cache line per counter and per slot: two workers do not write to one
+  struct alignas(64) Used {
+    size_t count = 0;
+  };
+  std::vector<Used> used(workers);
+  auto take = [&](size_t worker) -> Path& {
+    std::deque<Path>& mine = room.pools[worker];
+    size_t& k = used[worker].count;
+    if (k == mine.size()) mine.emplace_back();
+    return mine[k++];
+  };
+  if (room.slots < n) {
+    room.slots = std::max(n, 2 * room.slots);
+    room.braking = std::make_unique<PathSlot[]>(room.slots);
+    room.commit = std::make_unique<PathSlot[]>(room.slots);
+  }
+  PathSlot* braking = room.braking.get();
+  PathSlot* commit = room.commit.get();
+  const std::uint64_t epoch = ++room.epoch;
+  const std::uint64_t kRolling = 2 * epoch + 1;
+  const std::uint64_t kReady = 2 * epoch + 2;
+  auto ready = [&](PathSlot& slot, size_t worker, const auto& roll) -> const Path& {
+    std::uint64_t seen = slot.state.load(std::memory_order_acquire);
+    if (seen == kReady) return *slot.path;
+    while (seen < kRolling) {
+      if (slot.state.compare_exchange_weak(seen, kRolling, std::memory_order_acq_rel)) {
+        Path& path = take(worker);
+        roll(path);
+        slot.path = &path;
+        slot.state.store(kReady, std::memory_order_release);
+        return path;
+      }
+    }
+    // another thread is rolling it: a few microseconds
+    while (slot.state.load(std::memory_order_acquire) != kReady) std::this_thread::yield();
+    return *slot.path;
+  };
   auto brake_with = [&](size_t i, double delta, Path& out) {
     roll_to_rest(states[i], {brake, delta}, delta, vp, dt, out);
   };
-  auto braking_of = [&](size_t i) -> const Path& {
-    if (braking[i].empty()) brake_with(i, wheels[i], braking[i]);
-    return braking[i];
+  auto braking_of = [&](size_t i, size_t worker = 0) -> const Path& {
+    return ready(braking[i], worker, [&](Path& out) { brake_with(i, wheels[i], out); });
   };
-  auto commit_of = [&](size_t i) -> const Path& {
-    if (commit[i].empty())
-      roll_to_rest(states[i], commands[i], commands[i].delta, vp, dt, commit[i]);
-    return commit[i];
+  auto commit_of = [&](size_t i, size_t worker = 0) -> const Path& {
+    return ready(commit[i], worker, [&](Path& out) {
+      roll_to_rest(states[i], commands[i], commands[i].delta, vp, dt, out);
+    });
   };
-  auto at = [](const Path& p, size_t k) -> const PathBody& { return p[std::min(k, p.size() - 1)]; };
+  auto at = [](const std::vector<PathBody>& p, size_t k) -> const PathBody& {
+    return p[std::min(k, p.size() - 1)];
+  };
 
   // beyond this distance between reference points two bodies cannot meet with clearance
   const double touch = no_collision_distance(vp.length, vp.width) + 2.0 * clearance;
   // the first step at which two paths come within c of each other, or npos
   constexpr size_t npos = static_cast<size_t>(-1);
-  auto first_meet = [&](const Path& a, const Path& b, double c) {
+  auto first_meet = [&](const Path& pa, const Path& pb, double c) {
+    if (boxes_apart(pa, pb, touch)) return npos;
+    const std::vector<PathBody>& a = pa.bodies;
+    const std::vector<PathBody>& b = pb.bodies;
     const size_t len = std::max(a.size(), b.size());
     for (size_t k = 0; k < len; ++k) {
       const PathBody& ba = at(a, k);
       const PathBody& bb = at(b, k);
-      if (norm_at_least(ba.b.p - bb.b.p, touch)) continue;
-      if (bodies_overlap(grown_body(ba.b, ba.h, c), ba.h, grown_body(bb.b, bb.h, c), bb.h))
+      if (norm_at_least(ba.p - bb.p, touch)) continue;
+      const Vec2 ha = unit(ba.theta);
+      const Vec2 hb = unit(bb.theta);
+      if (bodies_overlap(grown_body(body_of(ba, vp), ha, c), ha, grown_body(body_of(bb, vp), hb, c),
+                         hb))
         return k;
     }
     return npos;
@@ -545,19 +660,24 @@ std::vector<int> braking_path_contacts(
   };
   // pass 1, the flags: the first of `others` whose braking or commit path i's
   // commit path meets
-  auto flag_with = [&](size_t i, std::vector<int>& found, std::vector<size_t>& out) {
+  auto flag_with = [&](size_t i, std::vector<int>& found, std::vector<size_t>& out, size_t worker) {
     if (states[i].v <= 0.0 && commands[i].F <= 0.0) return;  // standing and staying put
     gather_into(i, found, out);
+    if (out.empty()) return;
+    const Path& mine = commit_of(i, worker);
     for (size_t j : out) {
+      // j's paths stay within stop_reach(j) of where it is: a neighbour that far
+      // from i's path box is not rolled for i
+      if (box_far_from(mine, {states[j].x, states[j].y}, stop_reach(j) + touch)) continue;
       const double c = clear_of(i, j);
-      if (first_meet(commit_of(i), braking_of(j), c) != npos ||
-          first_meet(commit_of(i), commit_of(j), c) != npos) {
+      if (first_meet(mine, braking_of(j, worker), c) != npos ||
+          first_meet(mine, commit_of(j, worker), c) != npos) {
         hit[i] = static_cast<int>(j);
         return;
       }
     }
   };
-  auto flag = [&](size_t i) { flag_with(i, near, others); };
+  auto flag = [&](size_t i) { flag_with(i, near, others, 0); };
   // pass 2, the steering a flagged vehicle brakes with. Its braking path is held
   // against what each neighbour will do: an unflagged one's commit path, a
   // flagged one's braking path (its wheels' until it has chosen, then the one
@@ -614,7 +734,8 @@ std::vector<int> braking_path_contacts(
       brake_with(i, tries[t], alt);
       double depth = 0.0;
       if (offroad_depth)
-        for (const PathBody& b : alt) depth = std::max(depth, offroad_depth(i, b.b));
+        for (const PathBody& b : alt.bodies)
+          depth = std::max(depth, offroad_depth(i, body_of(b, vp)));
       const size_t meets = first_block(i, alt);
       meets_at[t] = meets;
       depth_at[t] = depth;
@@ -639,20 +760,21 @@ std::vector<int> braking_path_contacts(
       if (later >= 0) pick = later;
     }
     (*brake_steer)[i] = pick >= 0 ? tries[pick] : wheels[i];
-    brake_with(i, (*brake_steer)[i], braking[i]);
+    // (pass 2 runs on one thread: the slot is rewritten, not raced for)
+    Path& chosen = take(0);
+    brake_with(i, (*brake_steer)[i], chosen);
+    braking[i].path = &chosen;
+    braking[i].state.store(kReady, std::memory_order_release);
     return true;
   };
   if (which.empty() && pool != nullptr && pool->threads() > 1) {
-    // pass 1 on the workers: every path rolled first (each in its own slot, the
-    // same bodies as when rolled on demand), then each vehicle's flag in its slot
-    pool->for_each(n, [&](size_t i, int) {
-      braking_of(i);
-      commit_of(i);
-    });
+    // pass 1 on the workers: each vehicle's flag in its slot, the paths rolled
+    // on demand as at one thread
     std::vector<std::vector<int>> nears(static_cast<size_t>(pool->threads()));
     std::vector<std::vector<size_t>> otherss(nears.size());
     pool->for_each(n, [&](size_t i, int worker) {
-      flag_with(i, nears[static_cast<size_t>(worker)], otherss[static_cast<size_t>(worker)]);
+      const size_t w = static_cast<size_t>(worker);
+      flag_with(i, nears[w], otherss[w], w);
     });
   } else if (which.empty()) {
     for (size_t i = 0; i < n; ++i) flag(i);

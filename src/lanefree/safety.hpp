@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -143,6 +144,18 @@ int choose_creep(const VehicleState& s, double F, std::span<const double> tries,
 // that meets another at once gives way to the shallowest path that does not
 // (D41). With `max_lateral_accel` > 0 "full lock" is the steering that turns at
 // that lateral acceleration at the vehicle's speed, if less than delta_max (D43).
+// The room of the guard's paths, kept from call to call so that once a run has
+// warmed up a step allocates no path (pass one per simulation; opaque).
+class BrakingPathScratch {
+ public:
+  BrakingPathScratch();
+  ~BrakingPathScratch();
+  BrakingPathScratch(BrakingPathScratch&&) noexcept;
+  BrakingPathScratch& operator=(BrakingPathScratch&&) noexcept;
+  struct Paths;
+  std::unique_ptr<Paths> paths;
+};
+
 std::vector<int> braking_path_contacts(
     std::span<const VehicleState> states, std::span<const Control> commands,
     std::span<const double> wheels, const SpatialGrid& grid, const VehicleParams& vp, double dt,
@@ -150,6 +163,6 @@ std::vector<int> braking_path_contacts(
     const std::function<double(size_t, const Body&)>& offroad_depth = {},
     double road_tolerance = 0.0, double road_slack = 0.0,
     std::vector<double>* brake_steer = nullptr, double max_lateral_accel = 0.0,
-    WorkerPool* pool = nullptr);
+    WorkerPool* pool = nullptr, BrakingPathScratch* scratch = nullptr);
 
 }  // namespace lanefree

@@ -474,9 +474,14 @@ void Simulation::control(std::vector<Row>& rows) {
   const double dt = P.simulation.dt;
 
   // sense (1): every vehicle's desired orientation and motion class, from one snapshot
-  std::vector<MotionObs> motion(n);
-  std::vector<NeighborObs> seen(n);  // each vehicle as its neighbours see it (weight 1)
+  // (kept from step to step, each slot written afresh by the worker that takes it:
+  // nothing is cleared here on the caller's thread for the workers to fetch)
+  std::vector<MotionObs>& motion = motion_;
+  std::vector<NeighborObs>& seen = seen_;  // each vehicle as its neighbours see it (weight 1)
+  motion.resize(n);
+  seen.resize(n);
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
+  std::vector<double> centre_phi(n, std::numeric_limits<double>::quiet_NaN());
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
   constexpr double kActualSkew = deg2rad(30.0);  // D34
   pool_->for_each(n, [&](size_t i, int) {
@@ -485,6 +490,7 @@ void Simulation::control(std::vector<Row>& rows) {
     const Vec2 p{state_.x[i], state_.y[i]};
     const Phase ph = state_.phase[i];
     MotionObs& mo = motion[i];
+    mo = MotionObs{};
     mo.id = t.id;
     mo.curvature = std::tan(state_.delta[i]) / sigma;
     mo.p = p;
@@ -535,6 +541,14 @@ void Simulation::control(std::vector<Row>& rows) {
     }
     // what the safety controller and the NLFC of every neighbour use of it, once
     mo = with_derived(mo, vp);
+    // the polar angle of the body centre of a ring vehicle between the circles, for
+    // sense (2) (NaN: in no sector)
+    if (zone_of(ph) == Zone::Ring) {
+      const Vec2 centre = p + 0.5 * sigma * mo.h;
+      const double r2 = dot(centre, centre);
+      if (r2 >= g.inner_radius() * g.inner_radius() && r2 <= g.outer_radius() * g.outer_radius())
+        centre_phi[i] = std::atan2(centre.y, centre.x);
+    }
     NeighborObs nb;
     nb.xf = mo.front.x;
     nb.yf = mo.front.y;
@@ -545,11 +559,9 @@ void Simulation::control(std::vector<Row>& rows) {
   // sense (2): density of the ring sector ahead of each entrance, for (20)
   std::vector<double> rho_sec(m.sectors.size(), 0.0);
   for (size_t i = 0; i < n; ++i) {
-    if (zone_of(state_.phase[i]) != Zone::Ring) continue;
-    const Vec2 centre = Vec2{state_.x[i], state_.y[i]} + 0.5 * sigma * unit(state_.theta[i]);
+    if (std::isnan(centre_phi[i])) continue;
     for (size_t k = 0; k < m.sectors.size(); ++k)
-      if (m.sectors[k].contains(centre, g.inner_radius(), g.outer_radius()))
-        rho_sec[k] += vp.length * vp.width;
+      if (m.sectors[k].holds_angle(centre_phi[i])) rho_sec[k] += vp.length * vp.width;
   }
   for (size_t k = 0; k < m.sectors.size(); ++k) rho_sec[k] /= m.sectors[k].area;
 
@@ -620,7 +632,8 @@ void Simulation::control(std::vector<Row>& rows) {
     return d;
   };
   // the decisions, each in its own slot; the books are kept afterwards in index order
-  std::vector<Decision> decisions(n);
+  std::vector<Decision>& decisions = decisions_;
+  decisions.resize(n);
   std::vector<std::int64_t> pairs(n);
   pool_->for_each(n, [&](size_t i, int worker) {
     SenseScratch& sc = scratch_[static_cast<size_t>(worker)];
@@ -856,7 +869,7 @@ void Simulation::guard_contacts(std::vector<double>& newF, std::vector<double>& 
     };
     hit = braking_path_contacts(states, commands, state_.delta, grid_, vp, dt, kClear, only, depth,
                                 tol, m.params().safety.guard_road_slack, &brake_steer,
-                                m.params().safety.guard_lateral_accel, pool_.get());
+                                m.params().safety.guard_lateral_accel, pool_.get(), &guard_paths_);
   } else {
     const int steps = std::max(1, static_cast<int>(std::lround(horizon / dt)));
     hit = predicted_contacts(states, commands, grid_, vp, dt, steps, kClear, only);

@@ -274,6 +274,11 @@ class Simulation {
     std::vector<Quad> corners;  // of `bodies`
   };
   std::vector<SenseScratch> scratch_;  // one per worker
+  BrakingPathScratch guard_paths_;     // the braking-path guard's room, reused
+  // the control stage's per-vehicle buffers, reused (every slot written each step)
+  std::vector<MotionObs> motion_;
+  std::vector<NeighborObs> seen_;
+  std::vector<Decision> decisions_;
   std::unique_ptr<WorkerPool> pool_;
   std::vector<int> index_of_;  // vehicle id -> index in state_ (-1: not on the network), per step
   std::map<int, Control> outside_;  // set_command: vehicle id -> command for the next step
