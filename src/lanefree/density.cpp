@@ -119,16 +119,9 @@ double local_density(const Body& rect, std::span<const Body> others, const Round
     // off the island with both ends well inside one strip of the mask: the strip
     // is convex, so every sample of the row is in it
     bool in_one_strip = false;
-    if (off_island && g.branches().size() <= 64) {
-      for (std::uint64_t m = near_branches; m != 0 && !in_one_strip; m &= m - 1) {
-        const Branch& b = g.branch(std::countr_zero(m));
-        auto inside = [&](Vec2 e) {
-          const double lat = b.lateral(e);
-          return b.along(e) > kRowMargin && lat >= -b.exit_width + kRowMargin &&
-                 lat <= b.entry_width - kRowMargin;
-        };
-        in_one_strip = inside(e0) && inside(e1);
-      }
+    for (std::uint64_t m = off_island ? near_branches : 0; m != 0 && !in_one_strip; m &= m - 1) {
+      const Branch& b = g.branch(std::countr_zero(m));
+      in_one_strip = b.strip_holds(e0, kRowMargin) && b.strip_holds(e1, kRowMargin);
     }
     if (in_one_strip) {
       on += nw;

@@ -31,10 +31,11 @@ struct Branch {
 
   double along(Vec2 p) const { return dot(p, a); }
   double lateral(Vec2 p) const { return dot(p, n); }
-  // p in the branch's strip: ahead of the centre, between the two sides
-  bool strip_holds(Vec2 p) const {
+  // p in the branch's strip: ahead of the centre, between the two sides (with
+  // `margin` > 0: at least that far inside each of the three)
+  bool strip_holds(Vec2 p, double margin = 0.0) const {
     const double lat = lateral(p);
-    return along(p) > 0.0 && lat >= -exit_width && lat <= entry_width;
+    return along(p) > margin && lat >= -exit_width + margin && lat <= entry_width - margin;
   }
 };
 

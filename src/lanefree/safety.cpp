@@ -483,9 +483,14 @@ struct alignas(64) PathSlot {
 }  // namespace
 
 struct BrakingPathScratch::Paths {
-  // per worker, the paths it rolled: a worker writes only into its own (stable
-  // addresses, the capacity kept from call to call)
-  std::vector<std::deque<Path>> pools;
+  // per worker, the paths it rolled and how many of them this call uses: a worker
+  // writes only into its own (stable addresses, the capacity kept from call to
+  // call; one cache line apart)
+  struct alignas(64) Pool {
+    std::deque<Path> paths;
+    size_t used = 0;
+  };
+  std::vector<Pool> pools;
   // the braking and commit slots of each vehicle index, kept from call to call
   std::unique_ptr<PathSlot[]> braking, commit;
   size_t slots = 0;
@@ -552,16 +557,11 @@ std::vector<int> braking_path_contacts(
   BrakingPathScratch::Paths& room = *(scratch != nullptr ? scratch : &local)->paths;
   const size_t workers = pool != nullptr ? static_cast<size_t>(pool->threads()) : 1;
   if (room.pools.size() < workers) room.pools.resize(workers);
-  // one cache line per counter and per slot: two workers do not write to one
-  struct alignas(64) Used {
-    size_t count = 0;
-  };
-  std::vector<Used> used(workers);
+  for (BrakingPathScratch::Paths::Pool& pool_w : room.pools) pool_w.used = 0;
   auto take = [&](size_t worker) -> Path& {
-    std::deque<Path>& mine = room.pools[worker];
-    size_t& k = used[worker].count;
-    if (k == mine.size()) mine.emplace_back();
-    return mine[k++];
+    BrakingPathScratch::Paths::Pool& mine = room.pools[worker];
+    if (mine.used == mine.paths.size()) mine.paths.emplace_back();
+    return mine.paths[mine.used++];
   };
   if (room.slots < n) {
     room.slots = std::max(n, 2 * room.slots);

@@ -657,23 +657,15 @@ void Simulation::control(std::vector<Row>& rows) {
     const int pi = static_cast<int>(state_.phase[i]);
     audit_.max_dev[pi] = std::max(audit_.max_dev[pi], std::abs(d.deviation));
     double theta_max = 0.0;
+    // clang-format off
     switch (state_.phase[i]) {
-      case Phase::EntryBranch:
-        theta_max = P.straight.entering.Theta_deg;
-        break;
-      case Phase::ExitBranch:
-        theta_max = P.straight.exiting.Theta_deg;
-        break;
-      case Phase::RingEntering:
-        theta_max = P.circular.entering.Theta_deg;
-        break;
-      case Phase::Rotating:
-        theta_max = P.circular.rotating.Theta_deg;
-        break;
-      case Phase::RingExiting:
-        theta_max = P.circular.exiting.Theta_deg;
-        break;
+      case Phase::EntryBranch: theta_max = P.straight.entering.Theta_deg; break;
+      case Phase::ExitBranch: theta_max = P.straight.exiting.Theta_deg; break;
+      case Phase::RingEntering: theta_max = P.circular.entering.Theta_deg; break;
+      case Phase::Rotating: theta_max = P.circular.rotating.Theta_deg; break;
+      case Phase::RingExiting: theta_max = P.circular.exiting.Theta_deg; break;
     }
+    // clang-format on
     if (std::abs(d.deviation) > deg2rad(theta_max)) ++audit_.dev_beyond_theta;
     audit_.accel_limit_hits += d.accel_clipped;
     audit_.steer_limit_hits += d.steer_clipped;
