@@ -7,6 +7,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -45,12 +46,13 @@ struct LoneTrip {
   Audit audit;
   Trip trip;
 };
-// one vehicle o -> d released at `lateral`, run to its end
-LoneTrip drive_lone(ScenarioDef sc, int o, int d, double lateral) {
+// one vehicle o -> d released at `lateral` (and `speed`, else v*), run to its end
+LoneTrip drive_lone(ScenarioDef sc, int o, int d, double lateral, std::optional<double> speed = std::nullopt) {
   VehicleDemand v;
   v.origin = o;
   v.destination = d;
   v.lateral = lateral;
+  v.speed = speed;
   sc.demand.vehicles = {v};
   sc.demand.explicit_count = 1;
   Simulation sim(std::make_shared<const Model>(sc));
@@ -60,7 +62,9 @@ LoneTrip drive_lone(ScenarioDef sc, int o, int d, double lateral) {
   return {sim.audit(), sim.trips().front()};
 }
 
-LoneResult drive_each_od(std::uint64_t seed) {
+// `laterals` evenly spaced release positions across each OD's range (3: its two
+// ends and its middle, 1: its middle); `speed` the release speed (none: v*)
+LoneResult drive_each_od(std::uint64_t seed, int laterals = 3, std::optional<double> speed = std::nullopt) {
   const ScenarioDef base = lone_base(seed);
   const int n = static_cast<int>(base.geometry.branches.size());
   const auto probe = std::make_shared<const Model>(base);
@@ -69,9 +73,10 @@ LoneResult drive_each_od(std::uint64_t seed) {
   for (int o = 0; o < n; ++o)
     for (int d = 0; d < n; ++d) {
       const LateralRange lr = release_lateral_range(*probe, o, d);
-      for (int k = 0; k < 3; ++k) {
-        const double lateral = lr.lo + (lr.hi - lr.lo) * 0.5 * k;
-        const LoneTrip run = drive_lone(base, o, d, lateral);
+      for (int k = 0; k < laterals; ++k) {
+        const double share = laterals == 1 ? 0.5 : static_cast<double>(k) / (laterals - 1);
+        const double lateral = lr.lo + (lr.hi - lr.lo) * share;
+        const LoneTrip run = drive_lone(base, o, d, lateral, speed);
         const Audit& a = run.audit;
         const Trip& t = run.trip;
         ++out.trips;
@@ -120,6 +125,30 @@ TEST_P(LoneVehicles, EveryOdFromThreeLateralPositionsMeetsTheBar) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Generated, LoneVehicles, ::testing::Range<std::uint64_t>(1, 31));
+
+// The same thirty roundabouts, every OD from the middle of its release range at
+// 2 m/s, as a vehicle leaves a queue: it accelerates at F_max all the way to its
+// exit instead of braking from v* into it. A ratchet: the one trip that fails
+// (measured 2026-12-18, code of 01724af) may not multiply. Seed 2's next-branch
+// OD 7 -> 9 (an exit half of 3.34 m on a ring of R_out 30.5 m) tracks its desired
+// orientation out to the outer circle before the mouth, arrives at the exit
+// median heading 55-70 deg off the exit axis and cuts the exit's corner, squeezed
+// between the corner's bound and the median's (0.085 m, one step). The same trip
+// released at v* lags its desired orientation, stays further in and passes.
+class LoneVehiclesSlow : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(LoneVehiclesSlow, EveryOdReleasedAtTwoMetresASecondMeetsTheBar) {
+  const std::uint64_t seed = GetParam();
+  const LoneResult r = drive_each_od(seed, 1, 2.0);
+  std::printf("%s, released at 2 m/s: %d trips, %d fail the bar (%d with a hard count)\n", describe(seed).c_str(),
+              r.trips, r.failed, r.hard_failed);
+  const int known = seed == 2 ? 1 : 0;
+  EXPECT_GT(r.trips, 0);
+  EXPECT_LE(r.hard_failed, known) << describe(seed) << "\n" << r.report;
+  EXPECT_LE(r.failed, known) << describe(seed) << "\n" << r.report;
+}
+
+INSTANTIATE_TEST_SUITE_P(Generated, LoneVehiclesSlow, ::testing::Range<std::uint64_t>(1, 31));
 
 // D77: seed 18's OD 6 -> 7 (entry corner binding the first turn at 12 m/s). With
 // the entering reference governor no lone trip of the OD leaves the reference
