@@ -128,24 +128,22 @@ INSTANTIATE_TEST_SUITE_P(Generated, LoneVehicles, ::testing::Range<std::uint64_t
 
 // The same thirty roundabouts, every OD from the middle of its release range at
 // 2 m/s, as a vehicle leaves a queue: it accelerates at F_max all the way to its
-// exit instead of braking from v* into it. A ratchet: the one trip that fails
-// (measured 2026-12-18, code of 01724af) may not multiply. Seed 2's next-branch
-// OD 7 -> 9 (an exit half of 3.34 m on a ring of R_out 30.5 m) tracks its desired
-// orientation out to the outer circle before the mouth, arrives at the exit
-// median heading 55-70 deg off the exit axis and cuts the exit's corner, squeezed
-// between the corner's bound and the median's (0.085 m, one step). The same trip
-// released at v* lags its desired orientation, stays further in and passes.
+// exit instead of braking from v* into it, and tracks its desired orientation
+// more closely. Before D82 seed 2's next-branch OD 7 -> 9 (an exit half of 3.34 m
+// on a ring of R_out 30.5 m, neither a loop nor the exit arc) followed (27) out to
+// the outer circle, reached the exit median 55-70 deg off the exit axis and cut
+// the exit's corner off the road (0.085 m); released at v* it lagged (27), stayed
+// further in and passed. Held to the whole bar, as the trips at v*.
 class LoneVehiclesSlow : public ::testing::TestWithParam<std::uint64_t> {};
 
 TEST_P(LoneVehiclesSlow, EveryOdReleasedAtTwoMetresASecondMeetsTheBar) {
   const std::uint64_t seed = GetParam();
   const LoneResult r = drive_each_od(seed, 1, 2.0);
-  std::printf("%s, released at 2 m/s: %d trips, %d fail the bar (%d with a hard count)\n", describe(seed).c_str(),
-              r.trips, r.failed, r.hard_failed);
-  const int known = seed == 2 ? 1 : 0;
+  std::printf("%s, released at 2 m/s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n",
+              describe(seed).c_str(), r.trips, r.failed, r.hard_failed, r.planned_laps);
   EXPECT_GT(r.trips, 0);
-  EXPECT_LE(r.hard_failed, known) << describe(seed) << "\n" << r.report;
-  EXPECT_LE(r.failed, known) << describe(seed) << "\n" << r.report;
+  EXPECT_EQ(r.hard_failed, 0) << describe(seed) << "\n" << r.report;
+  EXPECT_EQ(r.failed, 0) << describe(seed) << "\n" << r.report;
 }
 
 INSTANTIATE_TEST_SUITE_P(Generated, LoneVehiclesSlow, ::testing::Range<std::uint64_t>(1, 31));

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "lanefree/driver.hpp"
 #include "lanefree/generator.hpp"
 #include "lanefree/math.hpp"
 #include "lanefree/params.hpp"
@@ -661,6 +662,43 @@ TEST(SimulationPlannedLap, ATooTightLoopGoesRoundOnceAndLeavesByItsExit) {
   const Outcome o_off = run(off);
   EXPECT_FALSE(o_off.trips[0].planned_lap);
   EXPECT_GE(o_off.audit.missed_exits, 1);
+}
+
+TEST(SimulationPlannedLap, AShortOdIntoANarrowExitItHasNoWayIntoGoesRoundOnce) {
+  // D82: generator seed 124 (R 28.6 / 43.3 m), B5 -> B0, 51 deg apart, into an
+  // exit half of 3.03 m. Its loop would not clear the island and the exit arc
+  // starts too soon after the entry (D67), so (27) alone led it to the mouth
+  // 53-68 deg off the exit axis; released at 2 m/s from a queue it cut the exit
+  // corner off the road. It now goes round once and takes the arc.
+  const std::uint64_t seed = 124;
+  ScenarioDef sc = parse_scenario(roundabout_toml("g", generate_roundabout(seed), seed), "g.toml");
+  sc.params.simulation.duration = 300.0;
+  VehicleDemand v = demand(0.0, 5, 0, 3.0);
+  v.speed = 2.0;
+  sc.demand.vehicles = {v};
+  sc.demand.explicit_count = 1;
+  const Model m(sc);
+  ASSERT_FALSE(m.corridor(5, 0).loops);
+  ASSERT_FALSE(m.corridor(5, 0).exit_arc);
+  EXPECT_TRUE(narrow_exit_lap(m, 5, 0));
+  EXPECT_FALSE(narrow_exit_lap(m, 5, 5));  // a U-turn is not a short OD
+  EXPECT_FALSE(narrow_exit_lap(m, 5, 1));  // B1's exit is 12.7 m wide
+  const Outcome o = run(sc);
+  ASSERT_EQ(o.trips.size(), 1u);
+  EXPECT_TRUE(o.trips[0].planned_lap);
+  EXPECT_EQ(o.trips[0].exit_branch, 0);
+  EXPECT_EQ(o.audit.offroad_steps, 0);
+  EXPECT_EQ(o.audit.missed_exits, 0);
+  EXPECT_EQ(o.audit.wrong_way_steps, 0);
+  EXPECT_EQ(o.audit.corridor_violations, 0);
+  EXPECT_EQ(o.audit.dev_beyond_theta, 0);
+  EXPECT_GT(o.trips[0].distance, 2.0 * kPi * 28.6);
+  ScenarioDef off = sc;
+  off.params.corridor.narrow_exit_lap = false;
+  EXPECT_FALSE(narrow_exit_lap(Model(off), 5, 0));
+  const Outcome o_off = run(off);
+  EXPECT_FALSE(o_off.trips[0].planned_lap);
+  EXPECT_GT(o_off.audit.offroad_steps, 0) << "without the lap the body leaves the road at the exit corner";
 }
 
 TEST(SimulationEtoile20, AuditOfTheTwentyVehicleRun) {

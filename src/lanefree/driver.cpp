@@ -163,6 +163,13 @@ bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p) {
   return ls.radius < tightest;
 }
 
+bool narrow_exit_lap(const Model& m, int origin, int destination) {
+  if (!m.params().corridor.narrow_exit_lap || origin == destination) return false;
+  const Corridor& c = m.corridor(origin, destination);
+  if (c.kind != OdKind::NextBranch || c.loops || c.exit_arc) return false;
+  return narrow_exit_of(m, destination) != nullptr;
+}
+
 Decision decide(const Model& m, const EgoContext& ego, const Senses& sn) {
   const Params& P = m.params();
   const VehicleParams& vp = P.vehicle;

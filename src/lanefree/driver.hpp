@@ -80,6 +80,12 @@ double ring_deviation(const Model& m, double alpha, int origin, int destination,
 // the OD does not loop
 bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p);
 
+// D82: does the OD plan one lap more from its entry branch because it is a short
+// OD into a narrow exit that neither loops in (D37) nor takes the exit arc (D67)?
+// (With `corridor.narrow_exit_lap`.) Its approach would be (27) alone, which
+// meets a narrow exit half 50-70 deg off its axis.
+bool narrow_exit_lap(const Model& m, int origin, int destination);
+
 // D47: a bound on the acceleration (m/s^2) ahead of a turn: once the constant
 // deceleration that brings speed v down to v_turn over `distance` m reaches
 // `decel`, that deceleration (floored at F_min); else +infinity (no bound).

@@ -186,6 +186,10 @@ struct CorridorParams {
   // tightest loop driven from the entry half, and a loop whose sweep the half cannot
   // hold is not driven (one lap more) (decisions.md D68)
   bool loop_fits_exit = true;
+  // a short OD into a narrow exit that neither loops in (D37) nor takes the exit arc
+  // (D67) goes round once more, planned on its entry branch as D52's lap, and then
+  // reaches the exit on its arc (decisions.md D82); false: (27) alone
+  bool narrow_exit_lap = true;
   // a leaver in the exit-branch phase whose axles are both back inside the outer
   // circle is handed back to the ring-exiting phase (decisions.md D38); false: it
   // keeps the exit-branch phase

@@ -147,6 +147,7 @@ void corridor_fields(P& p, F& f) {
   f("short_od_exit_arc", p.short_od_exit_arc);
   f("loop_steer_share", p.loop_steer_share);
   f("loop_fits_exit", p.loop_fits_exit);
+  f("narrow_exit_lap", p.narrow_exit_lap);
   f("leaver_hand_back", p.leaver_hand_back);
   f("missed_exit_lap", p.missed_exit_lap);
   f("entry_half_lap", p.entry_half_lap);

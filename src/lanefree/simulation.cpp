@@ -290,9 +290,11 @@ void Simulation::update_phases() {
     const Corridor& c = m.corridor(t.origin, t.destination);
     const Vec2 p{state_.x[i], state_.y[i]};
     // D52: on its entry branch, a vehicle whose loop from where its rear axle will
-    // cross the outer circle is tighter than it can steer goes round once more
+    // cross the outer circle is tighter than it can steer goes round once more;
+    // D82: so does a short OD into a narrow exit it has no way into
     if (state_.phase[i] == Phase::EntryBranch && !t.lapping() &&
-        loop_too_tight(m, t.origin, t.destination, p)) {
+        (loop_too_tight(m, t.origin, t.destination, p) ||
+         narrow_exit_lap(m, t.origin, t.destination))) {
       t.planned_lap = true;
       ++audit_.planned_laps;
       state_.progress[i] -= 2.0 * kPi;
