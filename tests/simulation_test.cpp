@@ -636,6 +636,18 @@ TEST(SimulationExitLoop, NextBranchOdsReachNarrowExitsCloseToTheirAxis) {
   EXPECT_LT(sum_with, 0.5 * sum_without);
 }
 
+// a lone trip that planned its lap and left by `exit` with every count of the bar at 0
+void expect_clean_planned_lap(const Outcome& o, int exit) {
+  ASSERT_EQ(o.trips.size(), 1u);
+  EXPECT_TRUE(o.trips[0].planned_lap);
+  EXPECT_EQ(o.trips[0].exit_branch, exit);
+  EXPECT_EQ(o.audit.missed_exits, 0);
+  EXPECT_EQ(o.audit.offroad_steps, 0);
+  EXPECT_EQ(o.audit.wrong_way_steps, 0);
+  EXPECT_EQ(o.audit.corridor_violations, 0);
+  EXPECT_EQ(o.audit.dev_beyond_theta, 0);
+}
+
 // D52: on generated roundabout 13 (R 18 / 38.2 m, 16 branches) the loop of OD
 // 10 -> 11 from 3.64 m off the median is tighter than the vehicle can steer; it
 // goes round once more by plan and leaves by its exit, no exit missed. With the
@@ -647,14 +659,7 @@ TEST(SimulationPlannedLap, ATooTightLoopGoesRoundOnceAndLeavesByItsExit) {
   sc.demand.vehicles = {demand(0.0, 10, 11, 3.64)};
   sc.demand.explicit_count = 1;
   const Outcome o = run(sc);
-  ASSERT_EQ(o.trips.size(), 1u);
-  EXPECT_TRUE(o.trips[0].planned_lap);
-  EXPECT_EQ(o.trips[0].exit_branch, 11);
-  EXPECT_EQ(o.audit.missed_exits, 0);
-  EXPECT_EQ(o.audit.offroad_steps, 0);
-  EXPECT_EQ(o.audit.wrong_way_steps, 0);
-  EXPECT_EQ(o.audit.corridor_violations, 0);
-  EXPECT_EQ(o.audit.dev_beyond_theta, 0);
+  expect_clean_planned_lap(o, 11);
   // about a whole lap of the outer circle (240 m) further than the loop would be
   EXPECT_GT(o.trips[0].distance, 2.0 * kPi * 25.0);
   ScenarioDef off = sc;
@@ -684,14 +689,7 @@ TEST(SimulationPlannedLap, AShortOdIntoANarrowExitItHasNoWayIntoGoesRoundOnce) {
   EXPECT_FALSE(narrow_exit_lap(m, 5, 5));  // a U-turn is not a short OD
   EXPECT_FALSE(narrow_exit_lap(m, 5, 1));  // B1's exit is 12.7 m wide
   const Outcome o = run(sc);
-  ASSERT_EQ(o.trips.size(), 1u);
-  EXPECT_TRUE(o.trips[0].planned_lap);
-  EXPECT_EQ(o.trips[0].exit_branch, 0);
-  EXPECT_EQ(o.audit.offroad_steps, 0);
-  EXPECT_EQ(o.audit.missed_exits, 0);
-  EXPECT_EQ(o.audit.wrong_way_steps, 0);
-  EXPECT_EQ(o.audit.corridor_violations, 0);
-  EXPECT_EQ(o.audit.dev_beyond_theta, 0);
+  expect_clean_planned_lap(o, 0);
   EXPECT_GT(o.trips[0].distance, 2.0 * kPi * 28.6);
   ScenarioDef off = sc;
   off.params.corridor.narrow_exit_lap = false;
