@@ -154,6 +154,9 @@ INSTANTIATE_TEST_SUITE_P(Generated, LoneVehiclesSlow, ::testing::Range<std::uint
 // one of its three lateral positions did, 81.1 deg against 80 (2026-12-18)
 TEST(LoneVehiclesGovernor, TheEnteringReferenceGovernorKeepsAHeldTurnWithinTheta) {
   ScenarioDef base = lone_base(18);
+  // since D82 this OD goes round once (no loop, no exit arc, a narrow exit); the
+  // turn onto the ring that D77 is about is the one it takes without that lap
+  base.params.corridor.narrow_exit_lap = false;
   const LateralRange lr = release_lateral_range(Model(base), 6, 7);
   for (bool governor : {true, false}) {
     SCOPED_TRACE(governor ? "governor on" : "governor off");
