@@ -114,14 +114,18 @@ std::string describe(std::uint64_t seed) {
 // printed.
 class LoneVehicles : public ::testing::TestWithParam<std::uint64_t> {};
 
-TEST_P(LoneVehicles, EveryOdFromThreeLateralPositionsMeetsTheBar) {
-  const std::uint64_t seed = GetParam();
-  const LoneResult r = drive_each_od(seed);
-  std::printf("%s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n", describe(seed).c_str(),
-              r.trips, r.failed, r.hard_failed, r.planned_laps);
+// prints the counts of `r` and holds every trip of roundabout `seed` to the whole bar
+void expect_every_trip_meets_the_bar(std::uint64_t seed, const LoneResult& r, const char* how) {
+  std::printf("%s%s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n", describe(seed).c_str(),
+              how, r.trips, r.failed, r.hard_failed, r.planned_laps);
   EXPECT_GT(r.trips, 0);
   EXPECT_EQ(r.hard_failed, 0) << describe(seed) << "\n" << r.report;
   EXPECT_EQ(r.failed, 0) << describe(seed) << "\n" << r.report;
+}
+
+TEST_P(LoneVehicles, EveryOdFromThreeLateralPositionsMeetsTheBar) {
+  const std::uint64_t seed = GetParam();
+  expect_every_trip_meets_the_bar(seed, drive_each_od(seed), "");
 }
 
 INSTANTIATE_TEST_SUITE_P(Generated, LoneVehicles, ::testing::Range<std::uint64_t>(1, 31));
@@ -138,12 +142,7 @@ class LoneVehiclesSlow : public ::testing::TestWithParam<std::uint64_t> {};
 
 TEST_P(LoneVehiclesSlow, EveryOdReleasedAtTwoMetresASecondMeetsTheBar) {
   const std::uint64_t seed = GetParam();
-  const LoneResult r = drive_each_od(seed, 1, 2.0);
-  std::printf("%s, released at 2 m/s: %d trips, %d fail the bar (%d with a hard count), %d planned laps\n",
-              describe(seed).c_str(), r.trips, r.failed, r.hard_failed, r.planned_laps);
-  EXPECT_GT(r.trips, 0);
-  EXPECT_EQ(r.hard_failed, 0) << describe(seed) << "\n" << r.report;
-  EXPECT_EQ(r.failed, 0) << describe(seed) << "\n" << r.report;
+  expect_every_trip_meets_the_bar(seed, drive_each_od(seed, 1, 2.0), ", released at 2 m/s");
 }
 
 INSTANTIATE_TEST_SUITE_P(Generated, LoneVehiclesSlow, ::testing::Range<std::uint64_t>(1, 31));

@@ -164,7 +164,7 @@ bool loop_too_tight(const Model& m, int origin, int destination, Vec2 p) {
 }
 
 bool narrow_exit_lap(const Model& m, int origin, int destination) {
-  if (!m.params().corridor.narrow_exit_lap || origin == destination) return false;
+  if (!m.params().corridor.narrow_exit_lap) return false;
   const Corridor& c = m.corridor(origin, destination);
   if (c.kind != OdKind::NextBranch || c.loops || c.exit_arc) return false;
   return narrow_exit_of(m, destination) != nullptr;
