@@ -580,6 +580,72 @@ TEST(SimulationMissedExit, ALeaverWhoseAxisIsInTheEntryHalfGoesRoundAgain) {
   }
 }
 
+// D84: generator seed 110's ring with B5's entry half narrowed to 4 m (its exit
+// half is 3.01 m). A U-turn leaver 5 -> 5 stands in its mouth, rear axle 2.75 m
+// inside the outer circle at the exit half's edge, heading 49.5 deg off the axis
+// towards the median, its front corner across it; an entering vehicle stands in
+// the entry half 6.4 m beyond the outer circle, held by that corner. The two hold
+// each other (D20). Neither the leaver's decided steering nor its right lock keeps
+// clear of the entering vehicle, and its left lock (away from its exit) would
+// turn it round towards the median until no turn into the 3.01 m half stays on
+// the road. With the rule the entering vehicle creeps past first and both leave
+// by their own exits on the road; without it the leaver cuts the exit corner
+// (0.53 m) and stands there. Poses traced from one entrance alone offered 30
+// vehicles a minute (2026-12-18).
+TEST(SimulationDeadlock, ALeaverInItsMouthDoesNotCreepAwayFromItsExitWhileTheOtherCan) {
+  GeometryDef gd = generate_roundabout(110);
+  gd.branches[5].entry_width = 4.0;
+  std::string text = roundabout_toml("g110-b5-entry-4m", gd, 1);
+  text += "\n[[demand.vehicles]]\nrelease_time = 0.0\norigin = 5\ndestination = 5\nspeed = 12\n";
+  text += "\n[[demand.vehicles]]\nrelease_time = 46.0\norigin = 5\ndestination = 1\nspeed = 12\n";
+  for (bool rule : {true, false}) {
+    SCOPED_TRACE(rule ? "creep_towards_exit on" : "creep_towards_exit off");
+    ScenarioDef sc = parse_scenario(text, "d83.toml");
+    sc.params.simulation.duration = 300.0;
+    sc.params.safety.creep_towards_exit = rule;
+    Simulation sim(std::make_shared<const Model>(sc));
+    const Branch& b = sim.model().geometry.branch(5);
+    const double R = sim.model().geometry.outer_radius();
+    const Vec2 leaver = (R - 2.75) * b.a - 2.66 * b.n;
+    const Vec2 entering = (R + 6.36) * b.a + 1.51 * b.n;
+    std::vector<Row> rows;
+    bool moved = false;
+    while (!sim.finished() && sim.time() < sc.params.simulation.duration) {
+      sim.step(rows);
+      WorldState& s = SimulationProbe::state(sim);
+      if (moved || s.size() < 2 || s.phase[0] != Phase::RingExiting) continue;
+      // the leaver's own progress is kept: it is put where it would be a step later
+      if (wrap_pi(std::atan2(s.y[0], s.x[0]) - std::atan2(leaver.y, leaver.x)) < -0.02) continue;
+      ASSERT_EQ(s.phase[1], Phase::EntryBranch);
+      s.x[0] = leaver.x;
+      s.y[0] = leaver.y;
+      s.theta[0] = b.angle + deg2rad(49.5);
+      s.v[0] = 0.66;
+      s.x[1] = entering.x;
+      s.y[1] = entering.y;
+      s.theta[1] = b.angle + deg2rad(177.4);
+      s.v[1] = 0.0;
+      moved = true;
+    }
+    sim.finalize();
+    ASSERT_TRUE(moved);
+    const Audit& a = sim.audit();
+    std::printf("creep_towards_exit %s: off-road steps %lld (%.2f m), unfinished %lld, releases %lld\n",
+                rule ? "on" : "off", static_cast<long long>(a.offroad_steps), a.max_offroad_depth,
+                static_cast<long long>(a.unfinished), static_cast<long long>(a.deadlock_releases));
+    if (rule) {
+      EXPECT_EQ(a.offroad_steps, 0) << a.max_offroad_depth << " m";
+      EXPECT_EQ(a.unfinished, 0);
+      EXPECT_EQ(a.collision_events, 0);
+      EXPECT_EQ(sim.trips()[0].exit_branch, 5);
+      EXPECT_EQ(sim.trips()[1].exit_branch, 1);
+    } else {
+      EXPECT_GT(a.offroad_steps, 0);
+      EXPECT_GT(a.unfinished, 0);
+    }
+  }
+}
+
 // D73: a vehicle in a ring phase put on its entry branch's entry half, heading out
 // up the branch, is travelling the wrong way there and, at the branch's end,
 // leaves the network by a wrong exit: it does not drive on beyond the road

@@ -139,6 +139,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"safety.give_way_hold", "", R::None, 0, 0, "", "a give-way at a cross-point holds while the crossing lasts (D34)", ""},
   ParamInfo{"safety.waited_for_goes", "", R::None, 0, 0, "", "the class that gives way at a cross-point does not give way to a vehicle held for it in the last step (V2V; D75)", ""},
   ParamInfo{"safety.deadlock_release", "", R::None, 0, 0, "", "fleet-level: one vehicle of each cycle of slow vehicles holding each other creeps (D20, D38)", ""},
+  ParamInfo{"safety.creep_towards_exit", "", R::None, 0, 0, "", "fleet-level, with D20: a leaver whose front is in its exit mouth creeps away from its exit (left lock) only when no other creep of its cycle is clear (D84)", ""},
   // [policy]
   ParamInfo{"policy.entering_priority", "", R::None, 0, 0, "", "false: rotating vehicles first, with (20); true: entering vehicles first", ""},
   ParamInfo{"policy.entering_factor", "", R::AtLeast, 1, 0, "", "entering priority: potential of entering vehicles as seen by rotating ones; 1: the same as everyone's (D63)", ""},
@@ -190,6 +191,7 @@ constexpr std::array kPaperProfile = {
   ProfileSetting{"safety.give_way_hold", "false", "D34"},
   ProfileSetting{"safety.waited_for_goes", "false", "D75"},
   ProfileSetting{"safety.deadlock_release", "false", "D20, D38"},
+  ProfileSetting{"safety.creep_towards_exit", "false", "D84"},
   ProfileSetting{"policy.entering_factor", "1", "D63"},
 };
 constexpr std::array<std::string_view, 2> kMethods = {"lanefree", "paper"};

@@ -302,6 +302,9 @@ struct SafetyParams {
   // fleet-level: cycles of slow vehicles holding each other are searched over the
   // whole fleet and one member of each creeps (D20, D38); false: no release
   bool deadlock_release = true;
+  // a leaver whose front is in its exit's mouth creeps away from its exit (left, across
+  // the median) only when no other creep of its cycle is clear (D84); false: D20's order
+  bool creep_towards_exit = true;
 };
 
 // [[demand.vehicles]]

@@ -210,6 +210,7 @@ void safety_fields(P& p, F& f) {
   f("give_way_hold", p.give_way_hold);
   f("waited_for_goes", p.waited_for_goes);
   f("deadlock_release", p.deadlock_release);
+  f("creep_towards_exit", p.creep_towards_exit);
 }
 
 template <class P, class F>

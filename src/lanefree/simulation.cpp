@@ -745,7 +745,20 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF,
   const std::vector<int>& index_of = index_of_;
   // try to let `a` move on without `b` in its obstacles: a creep whose path over
   // the horizon keeps clear of b's body
-  auto try_release = [&](size_t a, size_t b) {
+  // D84: a leaver whose front is in its exit's mouth creeps away from its exit
+  // (its left lock, across the median) only when no other creep of its cycle is
+  // clear: the cycle is tried twice, the left locks of such leavers held back to
+  // the second round
+  auto leaving_in_mouth = [&](size_t a) {
+    const Phase ph = state_.phase[a];
+    if (ph != Phase::RingExiting && ph != Phase::ExitBranch) return false;
+    const Trip& t = trips_[static_cast<size_t>(state_.trip[a])];
+    const Vec2 pf = Vec2{state_.x[a], state_.y[a]} + vp.length * unit(state_.theta[a]);
+    return leaving_by_mouth(m.geometry, t.destination, pf, m.offsets);
+  };
+  auto try_release = [&](size_t a, size_t b, bool second_round) {
+    const bool hold_left = m.params().safety.creep_towards_exit && leaving_in_mouth(a);
+    if (second_round && !hold_left) return false;  // tried in full in the first round
     Decision d = decide_for(a, b);
     // the NLFC's own F still feels b's potential at contact range: the creep
     // accelerates as far as the safety law for the other obstacles lets it
@@ -756,7 +769,13 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF,
     // road; each kept clear of b's body grown by a clearance, the largest of the
     // ladder that the two have now and the path keeps
     const double dmax = deg2rad(vp.delta_max_deg);
-    const double tries[3] = {d.delta, -dmax, dmax};
+    // (D84: a held-back leaver has its decided steering and right lock in the
+    // first round, its left lock in the second)
+    const double all[3] = {d.delta, -dmax, dmax};
+    const std::span<const double> both(all);
+    const std::span<const double> tries = !hold_left     ? both
+                                          : second_round ? both.subspan(2)
+                                                         : both.first(2);
     // the braking-path guard checks the creep again against everybody: its first
     // step, braked to rest, must not touch a third vehicle where it stands
     // (else the guard stops it, and the release is tried again for ever)
@@ -810,8 +829,12 @@ std::vector<size_t> Simulation::release_deadlocks(std::vector<double>& newF,
       return trips_[static_cast<size_t>(state_.trip[a])].id <
              trips_[static_cast<size_t>(state_.trip[b])].id;
     });
+    bool done = false;
     for (size_t a : cycle)
-      if (try_release(a, holder(a))) break;
+      if ((done = try_release(a, holder(a), false))) break;
+    if (!done)
+      for (size_t a : cycle)
+        if (try_release(a, holder(a), true)) break;
   }
   return released;
 }
