@@ -627,6 +627,42 @@ TEST(SafetySwitches, WithoutSpiralsTheRingCrossingOfTheCuttingVehicleIsMissed) {
   EXPECT_NE(limit_with(c.ego, {c.cut}, true, sp).kind, ConflictKind::CrossPoint);
 }
 
+// safety.max_spiral_deg: the cutting vehicle holds about 25 deg to its circle; with
+// spirals only up to 20 deg it keeps the printed line, which misses the crossing
+TEST(SafetyLimit, AMotionSteeperThanTheSpiralLimitKeepsThePrintedLine) {
+  const CuttingInward c;
+  SafetyParams sp;
+  ASSERT_EQ(limit_with(c.ego, {c.cut}, true, sp).kind, ConflictKind::CrossPoint);
+  sp.max_spiral_deg = 20.0;
+  EXPECT_NE(limit_with(c.ego, {c.cut}, true, sp).kind, ConflictKind::CrossPoint);
+}
+
+// safety.heading_skew_deg (D34): a ring vehicle heading 40 deg off its desired
+// orientation is predicted along its heading; with a 45 deg limit it keeps its
+// desired orientation and motion class
+TEST(SafetyMotion, ARingVehicleMoreAskewThanTheLimitIsPredictedAlongItsHeading) {
+  MotionObs m = circular_obs(1, 70.0, 0.0, 5.0);
+  m.on_ring = true;
+  m.theta = m.theta_d + deg2rad(40.0);
+  SafetyParams sp;
+  MotionObs askew = m;
+  skew_along_heading_when_askew(askew, sp);
+  EXPECT_FALSE(askew.circular);
+  EXPECT_DOUBLE_EQ(askew.theta_d, m.theta);
+  sp.heading_skew_deg = 45.0;
+  MotionObs kept = m;
+  skew_along_heading_when_askew(kept, sp);
+  EXPECT_TRUE(kept.circular);
+  EXPECT_DOUBLE_EQ(kept.theta_d, m.theta_d);
+  // without spirals the printed desired orientation stays whatever the heading
+  sp.heading_skew_deg = 30.0;
+  sp.ring_spirals = false;
+  MotionObs printed = m;
+  skew_along_heading_when_askew(printed, sp);
+  EXPECT_TRUE(printed.circular);
+  EXPECT_DOUBLE_EQ(printed.theta_d, m.theta_d);
+}
+
 TEST(SafetyLimit, BetweenTwoRotatingVehiclesTheLaterOneYields) {
   // two skewed (non-circular) rotating motions crossing at (20, 0)
   MotionObs a = straight_obs(1, {0.0, 0.0}, 0.0, 10.0);           // front 15.8 m from the crossing
@@ -818,11 +854,17 @@ TEST(SafetyBand, AnAskewLeaversBandReachesAsFarAsItsBody) {
   EXPECT_EQ(mouth_limit(ego, farther, true).kind, ConflictKind::None);
 }
 
+// a standing body 60 deg round the rear-axle circle of radius 15 m about (0, 15),
+// on which an ego at the origin heading along +x turns left
+MotionObs body_on_the_arc() {
+  return straight_obs(1, Vec2{0.0, 15.0} + 15.0 * unit(-0.5 * kPi + deg2rad(60.0)), deg2rad(60.0),
+                      0.0);
+}
+
 TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
   // the ego turns left on a rear-axle circle of radius 15 m about (0, 15); a
   // standing body on that arc, 60 deg round it, is off the straight band
-  const MotionObs ob = straight_obs(1, Vec2{0.0, 15.0} + 15.0 * unit(-0.5 * kPi + deg2rad(60.0)),
-                                    deg2rad(60.0), 0.0);
+  const MotionObs ob = body_on_the_arc();
   MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 6.0);
   EXPECT_EQ(limit(ego, {ob}, false).kind, ConflictKind::None);
   ego.curvature = 1.0 / 15.0;
@@ -833,6 +875,17 @@ TEST(SafetyBand, TurningEgoSeesTheBodyOnItsArc) {
   // standing still, the steering command is no guide: the arc is not used
   ego.v = 0.0;
   EXPECT_EQ(limit(ego, {ob}, false).kind, ConflictKind::None);
+}
+
+// safety.turn_band_speed (D15): at 2 m/s the band does not bend onto the arc under
+// the default 2.5 m/s, and does once it bends from 1.5 m/s
+TEST(SafetyBand, TheBandBendsOntoTheArcAboveTheTurnBandSpeed) {
+  MotionObs ego = straight_obs(0, {0.0, 0.0}, 0.0, 2.0);
+  ego.curvature = 1.0 / 15.0;
+  SafetyParams sp;
+  EXPECT_EQ(limit_with(ego, {body_on_the_arc()}, false, sp).kind, ConflictKind::None);
+  sp.turn_band_speed = 1.5;
+  EXPECT_EQ(limit_with(ego, {body_on_the_arc()}, false, sp).kind, ConflictKind::Leader);
 }
 
 // ---------------------------------------------------------------- contact guard (D21)

@@ -116,6 +116,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"density.stop_line_lift", "", R::None, 0, 0, "", "a slow ring vehicle waiting on a line-held one lifts its stop line (D19)", ""},
   // [safety]
   ParamInfo{"safety.w_th", "m", R::Positive, 0, 0, "", "half width of the safety controller's path band (35)-(38)", ""},
+  ParamInfo{"safety.turn_band_speed", "m/s", R::NonNegative, 0, 0, "", "above this speed the path band also runs along the arc of the last steering command (D15)", ""},
   ParamInfo{"safety.D_s", "m", R::Positive, 0, 0, "> vehicle.length with leader_from_rear_axle and D_s_leader 0", "safety distance to a cross-point and to an oncoming body", ""},
   ParamInfo{"safety.D_s_leader", "m", R::NonNegative, 0, 0, "", "safety distance kept to a leader, from the front; 0: as leader_from_rear_axle says (D35)", ""},
   ParamInfo{"safety.leader_from_rear_axle", "", R::None, 0, 0, "", "with D_s_leader 0: a leader's D_o from the rear axle, as (38) prints it (D42)", ""},
@@ -136,6 +137,8 @@ constexpr std::array kRegistry = {
   ParamInfo{"safety.braking_curve", "", R::None, 0, 0, "", "(38) also capped by the constant deceleration that stops short of the conflict (false: (38) alone; D15)", ""},
   ParamInfo{"safety.crossing_priority", "", R::None, 0, 0, "", "at a cross-point only the vehicle that gives way brakes (false: every cross-point ahead binds, as printed; D16)", ""},
   ParamInfo{"safety.ring_spirals", "", R::None, 0, 0, "", "ring crossings predicted on spirals, askew vehicles along their heading (false: the printed lines; D34)", ""},
+  ParamInfo{"safety.heading_skew_deg", "deg", R::Closed, 0, 180, "", "with ring_spirals: a ring vehicle heading more than this off its desired orientation is predicted along its heading (D34)", ""},
+  ParamInfo{"safety.max_spiral_deg", "deg", R::Open, 0, 90, "", "with ring_spirals: a ring motion more than this off its circle is predicted on the printed line, not a spiral (D34)", ""},
   ParamInfo{"safety.give_way_hold", "", R::None, 0, 0, "", "a give-way at a cross-point holds while the crossing lasts (D34)", ""},
   ParamInfo{"safety.waited_for_goes", "", R::None, 0, 0, "", "the class that gives way at a cross-point does not give way to a vehicle held for it in the last step (V2V; D75)", ""},
   ParamInfo{"safety.deadlock_release", "", R::None, 0, 0, "", "fleet-level: one vehicle of each cycle of slow vehicles holding each other creeps (D20, D38)", ""},

@@ -246,6 +246,9 @@ struct ReleaseParams {
 // [safety] longitudinal safety controller (35)-(38), Appendix D
 struct SafetyParams {
   double w_th = 2.0;
+  // m/s: above this speed the path band also runs along the arc of the last
+  // steering command; slower, the command swings while the vehicle stands (D15)
+  double turn_band_speed = 2.5;
   double D_s = 7.0;
   // m, the safety distance kept to a leader (a body in the path corridor heading
   // the ego's way), from the ego's front; D_s stays the one to a cross-point and
@@ -290,9 +293,15 @@ struct SafetyParams {
   // then the later arrival (D16); false: every cross-point ahead binds the ego, as printed
   bool crossing_priority = true;
   // two vehicles in ring phases are predicted on spirals (constant angle to the
-  // circle), a vehicle heading more than 30 deg off s_d along its heading (D34);
+  // circle), a vehicle heading more than heading_skew_deg off s_d along its heading (D34);
   // false: the printed straight lines and circles along the desired orientation
   bool ring_spirals = true;
+  // deg: with ring_spirals, a ring vehicle heading more than this off its desired
+  // orientation is predicted along its heading, skewed (D34)
+  double heading_skew_deg = 30.0;
+  // deg: a ring motion more than this off its circle (nearly radial) is predicted
+  // on the printed line rather than a spiral (D34)
+  double max_spiral_deg = 85.0;
   // a vehicle that gave way at a cross-point keeps giving way while the crossing
   // lasts (D34); false: who yields is decided afresh at every step
   bool give_way_hold = true;

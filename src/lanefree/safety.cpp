@@ -72,11 +72,10 @@ namespace {
 constexpr double kOncomingMargin = 0.15;
 // 1/m, below this the ego's turn is treated as straight (radius above 500 m)
 constexpr double kMinTurnCurvature = 0.002;
-constexpr double kTurnBandSpeed = 2.5;  // m/s
 
 // a motion on the ring: its angle to the counter-clockwise circle through its
-// front (0 for a circular one); beyond kMaxSpiral the straight line predicts it
-constexpr double kMaxSpiral = deg2rad(85.0);
+// front (0 for a circular one); beyond safety.max_spiral_deg the straight line
+// predicts it
 double ring_angle(const MotionObs& m) {
   if (m.circular) return 0.0;
   return wrap_pi(m.theta_d - std::atan2(m.front.y, m.front.x) - 0.5 * kPi);
@@ -173,9 +172,10 @@ double centre_arc_band_distance(const MotionObs& ego, const MotionObs& ob, doubl
 
 // Where the ego is going, as bands ahead of its front (Appendix D.C): along the
 // heading, or along its circle about the roundabout centre for circular motion,
-// and in either case also along the arc it is turning on now.
+// and in either case also along the arc it is turning on now, when faster than
+// turn_band_speed (m/s).
 double path_band_distance(const MotionObs& ego, const MotionObs& ob, double half_width,
-                          double range) {
+                          double range, double turn_band_speed) {
   const Vec2* corners = ob.corners;
   double d = 1e18;
   if (ego.circular) {
@@ -187,7 +187,7 @@ double path_band_distance(const MotionObs& ego, const MotionObs& ob, double half
   }
   // at low speed the steering command is no guide to the path (it swings while
   // standing): the arc is used only when moving
-  if (ego.v > kTurnBandSpeed && std::abs(ego.curvature) > kMinTurnCurvature) {
+  if (ego.v > turn_band_speed && std::abs(ego.curvature) > kMinTurnCurvature) {
     // rear-axle circle of radius 1/|curvature|; the front runs on a concentric one
     const Vec2 c = ego.p + (1.0 / ego.curvature) * perp(ego.h);
     d = std::min(d,
@@ -235,6 +235,13 @@ MotionObs with_derived(MotionObs m, const VehicleParams& vp) {
   return m;
 }
 
+void skew_along_heading_when_askew(MotionObs& m, const SafetyParams& sp) {
+  if (sp.ring_spirals && std::abs(wrap_pi(m.theta - m.theta_d)) > deg2rad(sp.heading_skew_deg)) {
+    m.circular = false;
+    m.theta_d = m.theta;
+  }
+}
+
 SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs> obstacles,
                           const SafetyParams& sp, const VehicleParams& vp, bool ring,
                           double outer_radius, bool rotating_priority) {
@@ -266,7 +273,8 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
     }
   };
   const double s_ego = ego.ring_s;
-  const bool ego_spiral = sp.ring_spirals && ego.on_ring && std::abs(s_ego) < kMaxSpiral;
+  const double max_spiral = deg2rad(sp.max_spiral_deg);
+  const bool ego_spiral = sp.ring_spirals && ego.on_ring && std::abs(s_ego) < max_spiral;
   MotionObs filled;  // an obstacle given without its derived part
   for (const MotionObs& ob_given : obstacles) {
     const Vec2 rel = ob_given.p - ego.p;
@@ -279,7 +287,7 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
     if (!crossings) {
       // beyond the crossing vicinity: only a leader can matter
     } else if (const double s_ob = ego_spiral && ob.on_ring ? ob.ring_s : kPi;
-               std::abs(s_ob) < kMaxSpiral) {
+               std::abs(s_ob) < max_spiral) {
       // both on the ring: spirals and circles (D34)
       Vec2 x;
       // exiting paths meet up to a body length into the mouth
@@ -328,10 +336,10 @@ SafetyResult safety_limit(const MotionObs& ego_given, std::span<const MotionObs>
     // D80: a leaver whose front is in its exit's mouth, still on the ring, too
     const bool axis_band = oncoming && ((ego.leaving && sp.leaver_axis_band) ||
                                         (ego.at_exit_mouth && sp.mouth_axis_band));
-    const double d_band = axis_band
-                              ? axis_band_distance(ego, ego.leaving ? ego.theta_d : ego.exit_axis,
-                                                   corners, half_band, d_leader, sp.mouth_axis_band)
-                              : path_band_distance(ego, ob, half_band, d_leader);
+    const double d_band =
+        axis_band ? axis_band_distance(ego, ego.leaving ? ego.theta_d : ego.exit_axis, corners,
+                                       half_band, d_leader, sp.mouth_axis_band)
+                  : path_band_distance(ego, ob, half_band, d_leader, sp.turn_band_speed);
     if (d_band < d_leader) {
       const double v_along = oncoming ? 0.0 : std::max(0.0, ob.v * std::cos(ob.theta - ego.theta));
       consider(d_band, ConflictKind::Leader, ob.id, v_along, !oncoming);

@@ -55,6 +55,12 @@ struct MotionObs {
 // `m` with its derived part filled, for a body of vp.length x vp.width
 MotionObs with_derived(MotionObs m, const VehicleParams& vp);
 
+// D34, with sp.ring_spirals: a ring vehicle whose heading m.theta is more than
+// sp.heading_skew_deg off its desired orientation m.theta_d (one still turning in
+// from the entry, say) moves along its heading for now: it becomes skewed along
+// m.theta. Otherwise `m` is left as it is.
+void skew_along_heading_when_askew(MotionObs& m, const SafetyParams& sp);
+
 enum class ConflictKind { None, CrossPoint, Leader };
 
 struct SafetyResult {

@@ -187,6 +187,7 @@ void release_fields(P& p, F& f) {
 template <class P, class F>
 void safety_fields(P& p, F& f) {
   f("w_th", p.w_th);
+  f("turn_band_speed", p.turn_band_speed);
   f("D_s", p.D_s);
   f("D_s_leader", p.D_s_leader);
   f("leader_from_rear_axle", p.leader_from_rear_axle);
@@ -207,6 +208,8 @@ void safety_fields(P& p, F& f) {
   f("braking_curve", p.braking_curve);
   f("crossing_priority", p.crossing_priority);
   f("ring_spirals", p.ring_spirals);
+  f("heading_skew_deg", p.heading_skew_deg);
+  f("max_spiral_deg", p.max_spiral_deg);
   f("give_way_hold", p.give_way_hold);
   f("waited_for_goes", p.waited_for_goes);
   f("deadlock_release", p.deadlock_release);

@@ -485,7 +485,6 @@ void Simulation::control(std::vector<Row>& rows) {
   std::vector<double> s_d(n, 0.0), s_d_rate(n, 0.0);
   std::vector<double> centre_phi(n, std::numeric_limits<double>::quiet_NaN());
   const double circ_thr = deg2rad(P.safety.circular_threshold_deg);
-  constexpr double kActualSkew = deg2rad(30.0);  // D34
   pool_->for_each(n, [&](size_t i, int) {
     const Trip& t = trips_[static_cast<size_t>(state_.trip[i])];
     const Corridor& cor = m.corridor(t.origin, t.destination);
@@ -530,10 +529,7 @@ void Simulation::control(std::vector<Row>& rows) {
       mo.on_ring = true;
       // a vehicle still heading well off its desired orientation (e.g. just
       // entering) moves along its heading for now (D34)
-      if (P.safety.ring_spirals && std::abs(wrap_pi(state_.theta[i] - mo.theta_d)) > kActualSkew) {
-        mo.circular = false;
-        mo.theta_d = state_.theta[i];
-      }
+      skew_along_heading_when_askew(mo, P.safety);
     } else {
       const int b = ph == Phase::EntryBranch
                         ? t.origin
