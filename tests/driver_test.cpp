@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "lanefree/generator.hpp"
 #include "lanefree/orientation.hpp"
@@ -27,6 +28,28 @@ TEST(TurnBrakingBound, BrakesOnTheCurveOnceItNeedsTheDeceleration) {
   // never beyond what the vehicle can do, and at the turn itself at once
   EXPECT_EQ(turn_braking_bound(12.0, 6.0, 5.0, 0.0, -4.0), -4.0);
   EXPECT_EQ(turn_braking_bound(12.0, 6.0, 0.0, 0.0, -4.0), -4.0);
+}
+
+// boundary.side_parallel_deg (D16): a neighbour on the left 35 deg askew of the ego
+// bounds it by its nearest corner, along the ego's heading; within a 40 deg limit
+// it is beside the ego, and the line of its facing side bounds it
+TEST(SideNeighbours, AnAskewNeighbourBoundsByItsCornerAParallelOneByItsSide) {
+  const VehicleParams vp;
+  BoundaryParams bp;
+  const EgoObs ego{0.0, 0.0, 0.0, 5.0};
+  const double askew = deg2rad(35.0);
+  const std::vector<Body> bodies{{{0.5, 3.5}, askew, vp.length, vp.width}};
+  BoundarySet corner;
+  add_side_neighbours(corner, ego, bodies, vp, bp);
+  ASSERT_EQ(corner.group_count, 1);
+  EXPECT_NEAR(corner.groups[0].member[0].nrm.x, 0.0, 1e-12);
+  EXPECT_NEAR(corner.groups[0].member[0].nrm.y, -1.0, 1e-12);
+  bp.side_parallel_deg = 40.0;
+  BoundarySet side;
+  add_side_neighbours(side, ego, bodies, vp, bp);
+  ASSERT_EQ(side.group_count, 1);
+  EXPECT_NEAR(side.groups[0].member[0].nrm.x, std::sin(askew), 1e-12);
+  EXPECT_NEAR(side.groups[0].member[0].nrm.y, -std::cos(askew), 1e-12);
 }
 
 // a lone vehicle on the entry branch of `origin`, `along` m out on the axis at the

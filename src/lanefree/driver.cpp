@@ -11,10 +11,6 @@ namespace lanefree {
 
 namespace {
 
-// rad: a neighbour whose heading is within this of the ego's is beside it, and
-// the line of its facing side bounds the ego (D16); beyond, its nearest corner does
-constexpr double kSideParallel = 25.0 * kPi / 180.0;
-
 // The exit arc of a narrow destination exit, or nullptr: its speed cap holds for
 // every OD, next-branch ones included (D33)
 // D47: where the loop of a vehicle at p starts: p itself on the ring, and while the
@@ -78,6 +74,9 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
   const Vec2 h = unit(ego.theta);
   const Vec2 hn = perp(h);
   const double half = 0.5 * vp.width;
+  // a neighbour whose heading is within this of the ego's is beside it, and the line
+  // of its facing side bounds the ego (D16); beyond, its nearest corner does
+  const double side_parallel = deg2rad(bp.side_parallel_deg);
   for (size_t k = 0; k < bodies.size(); ++k) {
     const Body& b = bodies[k];
     if (set.full()) return;
@@ -103,7 +102,7 @@ void add_side_neighbours(BoundarySet& set, const EgoObs& ego, std::span<const Bo
     // an askew neighbour: the line of its side runs across the ego's path, and keeping
     // to it would steer the ego into it; its nearest corner, along the ego's heading, bounds
     // instead
-    if (std::abs(wrap_pi(b.theta - ego.theta)) > kSideParallel) {
+    if (std::abs(wrap_pi(b.theta - ego.theta)) > side_parallel) {
       const Vec2 nrm = left ? -1.0 * hn : hn;
       const double e_near = left ? emin : emax;
       set.add(single(half_plane(p + e_near * hn + (half + bp.margin) * nrm, nrm), false));

@@ -78,6 +78,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"boundary.swept_entry_corner", "", R::None, 0, 0, "", "an entry mouth's corner bounds a turn by the circle the body side sweeps at that curvature, where wider than the first-order rate (D53)", ""},
   ParamInfo{"boundary.corner_ahead_time", "s", R::NonNegative, 0, 0, "", "a road corner bounds the turn from 2 m, or the distance covered in this time if longer, ahead of the front (D55); 0: 2 m", ""},
   ParamInfo{"boundary.side_neighbours", "", R::None, 0, 0, "", "vehicles beside the ego bound its boundary controllers (false: none, as printed; D16)", ""},
+  ParamInfo{"boundary.side_parallel_deg", "deg", R::Closed, 0, 180, "", "a neighbour within this of the ego's heading bounds it by the line of its facing side, a more askew one by its nearest corner (D16)", ""},
   // [corridor]
   ParamInfo{"corridor.phi_b_deg", "deg", R::None, 0, 0, "(0, acos(inner_radius/outer_radius))", "approach line of invisible ODs (Fig. 5b)", "min(30, 0.8 acos(inner_radius / outer_radius))"},
   ParamInfo{"corridor.alpha_min", "", R::Closed, 0, 1, "<= corridor.alpha_max", "lower end of the per-vehicle weight alpha of (27)", ""},

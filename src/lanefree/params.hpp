@@ -137,6 +137,10 @@ struct BoundaryParams {
   // vehicles beside the ego bound its boundary controllers by half-planes along
   // their facing side (an askew one by its nearest corner); false: none (D16)
   bool side_neighbours = true;
+  // deg: a neighbour whose heading is within this of the ego's is beside it, and the
+  // line of its facing side bounds the ego; a more askew one bounds it by its nearest
+  // corner, along the ego's heading (D16)
+  double side_parallel_deg = 25.0;
 };
 
 // [corridor]

@@ -128,6 +128,7 @@ void boundary_fields(P& p, F& f) {
   f("swept_entry_corner", p.swept_entry_corner);
   f("corner_ahead_time", p.corner_ahead_time);
   f("side_neighbours", p.side_neighbours);
+  f("side_parallel_deg", p.side_parallel_deg);
 }
 
 template <class P, class F>
