@@ -351,6 +351,27 @@ TEST(CorridorContains, NextBranchLoopMovesTheArcIn) {
   EXPECT_NEAR(make_corridor(g, 3, 4, off, body_offsets(g, P.vehicle, P.boundary)).arc_radius, 65.0, 1e-9);
 }
 
+// D37, D47 (corridor.loop_room): more room between the deepest loop and the inner
+// arc moves the arc in by as much, and a loop without that room to the island is
+// not driven
+TEST(CorridorContains, TheLoopRoomIsKeptBetweenTheDeepestLoopAndTheArc) {
+  const Roundabout& g = etoile();
+  CorridorParams cp = etoile_scenario().params.corridor;
+  const Corridor c3 = make_corridor(g, 3, 4, cp, model_offsets());
+  ASSERT_TRUE(c3.loops);
+  ASSERT_LT(c3.arc_radius, 65.0);  // the loop, not next_arc_fraction, sets the arc
+  cp.loop_room = 5.0;
+  const Corridor c5 = make_corridor(g, 3, 4, cp, model_offsets());
+  ASSERT_TRUE(c5.loops);
+  EXPECT_NEAR(c5.arc_radius, c3.arc_radius - 2.0, 1e-9);
+  // room that would put the arc 1 m inside the island's offset radius: no loop
+  const double deepest = exit_loop_inner_radius(c3.p_origin, c3.loop_mouth, g.branch(4).angle);
+  cp.loop_room = deepest - model_offsets().inner_radius + 1.0;
+  const Corridor none = make_corridor(g, 3, 4, cp, model_offsets());
+  EXPECT_FALSE(none.loops);
+  EXPECT_NEAR(none.arc_radius, 65.0, 1e-9);
+}
+
 // D68: generated seed 6, OD 5 -> 6 (axes 9.3 deg apart on R_out 138.5 m, a 3.30 m
 // exit half). The loop from the far side of the entry half is the tightest; the
 // front's sweep on it, sqrt(rho^2 + sigma^2) - rho, must stay inside the median's
@@ -593,6 +614,28 @@ TEST(CorridorBoundarySet, InvisibleMidRing) {
   EXPECT_NEAR(left.member[0].clearance(Vec2{0.0, 50.0}), 50.0 - 47.185229, 1e-6);
   const double rho = left.member[0].radius;
   EXPECT_GE(std::sqrt(rho * rho - 4.2 * 4.2), kRin + 0.85 + 0.1);
+}
+
+// corridor.mouth_window_deg: the entry mouth bounds a ring vehicle whose front is
+// within the window past the origin axis; a wider window keeps it further along
+TEST(CorridorBoundarySet, AWiderMouthWindowKeepsTheEntryMouthFurtherAlong) {
+  const Roundabout& g = etoile();
+  const BodyOffsets o = model_offsets();
+  CorridorParams cp = etoile_scenario().params.corridor;
+  ASSERT_DOUBLE_EQ(cp.mouth_window_deg, 25.0);
+  const double psi = deg2rad(30.0);
+  // invisible OD 30 deg into the ring: the outer circle and the island only
+  const BoundarySet narrow = boundary_set(g, make_corridor(g, 0, 6, cp, o), Zone::Ring, psi, o);
+  EXPECT_EQ(narrow.group_count, 2);
+  EXPECT_EQ(narrow.groups[0].count, 1);
+  EXPECT_EQ(narrow.corner_count, 0);
+  // a 35 deg window: still near the entry, with its edge or the circle, its median and its corner
+  cp.mouth_window_deg = 35.0;
+  const BoundarySet wide = boundary_set(g, make_corridor(g, 0, 6, cp, o), Zone::Ring, psi, o);
+  EXPECT_EQ(wide.group_count, 3);
+  EXPECT_EQ(wide.groups[0].count, 2);
+  ASSERT_EQ(wide.corner_count, 1);
+  EXPECT_NEAR(wide.corners[0].q.y, 13.92, 1e-9);
 }
 
 TEST(CorridorBoundarySet, InvisibleNearExitMouth) {

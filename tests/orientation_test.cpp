@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "lanefree/math.hpp"
+#include "lanefree/params.hpp"
 
 namespace lanefree {
 namespace {
@@ -211,6 +212,7 @@ ExitApproach etoile_like_exit() {
   ea.a = {1.0, 0.0};
   ea.n = {0.0, 1.0};
   ea.mouth = {std::sqrt(84.0 * 84.0 - 2.2 * 2.2), -2.2};
+  ea.max_chord = deg2rad(CorridorParams{}.exit_arc_max_chord_deg);
   return ea;
 }
 
@@ -236,6 +238,20 @@ TEST(ExitArc, SampleZoneWeightAndSteepChords) {
   const ExitArcSample steep = exit_arc_sample(m - Vec2{1.5, 9.0}, ea);
   EXPECT_TRUE(steep.in_zone);
   EXPECT_NEAR(steep.heading, 0.5 * kPi, 1e-12);
+}
+
+// corridor.exit_arc_max_chord_deg: a chord steeper than the limit is held at it, and
+// the arc's heading (axis + 2 chord) with it; a higher limit follows steeper chords
+TEST(ExitArc, AChordSteeperThanTheLimitIsHeldAtIt) {
+  ExitApproach ea = etoile_like_exit();
+  const Vec2 p = ea.mouth - Vec2{1.5, 9.0};  // the chord 80.5 deg against the axis
+  EXPECT_NEAR(exit_arc_sample(p, ea).heading, 0.5 * kPi, 1e-12);  // 45 deg, the default
+  ea.max_chord = deg2rad(60.0);
+  EXPECT_NEAR(exit_arc_sample(p, ea).heading, deg2rad(120.0), 1e-12);
+  // no limit: the heading of the circle through p, which loops inward
+  ea.max_chord = 0.5 * kPi;
+  EXPECT_NEAR(exit_arc_sample(p, ea).heading, exit_arc_heading(p, ea.mouth, ea.theta_axis), 1e-12);
+  EXPECT_GT(exit_arc_sample(p, ea).heading, deg2rad(160.0));
 }
 
 // decisions.md D37: the exit loop of a next-branch OD, any chord

@@ -79,8 +79,6 @@ ConstraintGroup either(Constraint a, Constraint b, bool hard) {
   return g;
 }
 
-// m between the deepest exit loop of a next-branch OD and its corridor's inner arc (D37)
-constexpr double kLoopRoom = 3.0;
 // D68: rounds of the mouth point's fixed point (each moves it by the change of
 // the tightest loop's sweep, a small fraction of the previous move)
 constexpr int kLoopFitRounds = 4;
@@ -97,7 +95,6 @@ bool is_next_branch(const Roundabout& g, int o, int d) {
   return true;
 }
 
-constexpr double kEntryWindow = 25.0 * kPi / 180.0;  // rad, how far the entry mouth matters
 constexpr double kPieceWindow = 5.0 * kPi / 180.0;   // rad, overlap of adjacent boundary pieces
 
 // the lowest entry lateral position from which a visible OD's chord (spanning
@@ -223,11 +220,13 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   c.p_origin = R * bo.a;
   c.p_dest = R * bd.a;
   c.phi_b = deg2rad(cp.phi_b_deg);
+  c.mouth_window = deg2rad(cp.mouth_window_deg);
   // visible when the chord between the two left-most points clears the island
   const bool chord_clear = c.total < kPi && R * std::cos(0.5 * c.total) >= g.inner_radius();
   // a short OD keeps outside an inner arc; it loops in to its exit where the loop
   // from the entry's median point (the deepest of the loops from the entry half)
-  // lies outside the arc with kLoopRoom to spare and clear of the island (D37, D47)
+  // lies outside the arc with corridor.loop_room to spare and clear of the island
+  // (D37, D47)
   auto short_od = [&] {
     c.kind = OdKind::NextBranch;
     c.arc_radius = R - cp.next_arc_fraction * (R - g.inner_radius());
@@ -240,9 +239,9 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
     c.swept_exit_corner = cp.loop_fits_exit;
     if (cp.loop_fits_exit) fit_loop_to_exit(g, c, off);
     const double deepest = exit_loop_inner_radius(c.p_origin, c.loop_mouth, bd.angle);
-    if (deepest - kLoopRoom < off.inner_radius) return;
+    if (deepest - cp.loop_room < off.inner_radius) return;
     c.loops = true;
-    c.arc_radius = std::min(c.arc_radius, deepest - kLoopRoom);
+    c.arc_radius = std::min(c.arc_radius, deepest - cp.loop_room);
   };
   // the OD's kind and its entry lateral minimum from the printed chord; D66 moves
   // only the chord line of a visible OD
@@ -438,8 +437,9 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   const Vec2 q_out = std::sqrt(R * R - bd.exit_width * bd.exit_width) * bd.a - bd.exit_width * bd.n;
 
   const double psi = front_progress;
-  const bool near_entry = zone == Zone::EntryBranch || still_entering(psi, lapping, planned_lap, kEntryWindow);
-  const bool near_exit = zone == Zone::ExitBranch || psi > c.total - kEntryWindow;
+  const bool near_entry =
+      zone == Zone::EntryBranch || still_entering(psi, lapping, planned_lap, c.mouth_window);
+  const bool near_exit = zone == Zone::ExitBranch || psi > c.total - c.mouth_window;
 
   // right side: the road edge, united with the branch edge at each own mouth
   if (zone == Zone::EntryBranch) {
@@ -484,7 +484,7 @@ BoundarySet boundary_set(const Roundabout& g, const Corridor& c, Zone zone, doub
   }
   // a looping OD's circle, and an exit arc into a half too narrow for the front's
   // sweep on it, cross the median's line across the ring by construction (D47)
-  if (zone == Zone::Ring && psi > c.total - kEntryWindow && !c.loops && !c.arc_crosses_median)
+  if (zone == Zone::Ring && psi > c.total - c.mouth_window && !c.loops && !c.arc_crosses_median)
     set.add(single(exit_median, false));
   const Constraint island = circle(Constraint::Kind::OutsideCircle, off.inner_radius);
   if (lapping) {

@@ -98,6 +98,9 @@ struct Corridor {
   double total = 0.0;       // rad, counter-clockwise angle from origin axis to destination axis, (0, 2pi]
   double exit_total = 0.0;  // rad, from origin axis to the destination's exit aim point
   double phi_b = 0.0;       // rad, invisible ODs: start of the approach line before the exit axis
+  // rad of ring (corridor.mouth_window_deg): the entry mouth bounds a front less than
+  // this past the origin axis, the exit mouth one less than this short of the exit axis
+  double mouth_window = 0.0;
   double arc_radius = 0.0;  // m, next-branch ODs: inner arc
   bool loops = false;       // next-branch ODs: loops in to its exit (D37, D47)
   Vec2 loop_mouth;          // where the loop meets the outer circle, along the axis (D47)

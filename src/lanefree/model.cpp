@@ -37,8 +37,13 @@ Model::Model(const ScenarioDef& def)
     ea.active = has_exit_arc(geometry, k, P.corridor);
     const Vec2 mouth = exit_mouth_point(geometry, k);
     const Vec2 start = exit_arc_start(geometry, k, rho);
-    ea.approach = {
-        b.angle, b.a, b.n, mouth, std::sqrt(2.0) * rho + 0.75 * rho, std::sqrt(2.0) * rho};
+    ea.approach = {b.angle,
+                   b.a,
+                   b.n,
+                   mouth,
+                   std::sqrt(2.0) * rho + 0.75 * rho,
+                   std::sqrt(2.0) * rho,
+                   deg2rad(P.corridor.exit_arc_max_chord_deg)};
     ea.start_radius = norm(start);
     ea.start_lag = wrap_pi(b.exit_point - std::atan2(start.y, start.x));
     exit_arcs.push_back(ea);

@@ -45,10 +45,6 @@ double desired_deviation(double alpha, double r, double phi, double remaining, d
          (1.0 - alpha) * min_deviation(r, remaining, r_out);
 }
 
-namespace {
-constexpr double kMaxChord = 45.0 * kPi / 180.0;  // rad, steepest chord of the exit arc
-}  // namespace
-
 double exit_arc_heading(Vec2 p, Vec2 m, double theta_axis) {
   const Vec2 c = m - p;
   return wrap_pi(2.0 * std::atan2(c.y, c.x) - theta_axis);
@@ -80,10 +76,10 @@ ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea) {
   if (out.distance >= ea.far || da <= 0.0 || dn <= 0.0) return out;
   out.in_zone = true;
   out.weight = std::clamp((ea.far - out.distance) / std::max(ea.far - ea.near, 1e-9), 0.0, 1.0);
-  // a chord steeper than kMaxChord would ask for a loop inward first: until the chord
+  // a chord steeper than max_chord would ask for a loop inward first: until the chord
   // has come down to it the heading stays near the ring's tangent (chord-tangent
   // property: heading = axis + 2 chord angle)
-  const double chord = std::min(std::atan2(dn, da), kMaxChord);
+  const double chord = std::min(std::atan2(dn, da), ea.max_chord);
   out.heading = wrap_pi(ea.theta_axis + 2.0 * chord);
   out.radius = exit_arc_radius(p, ea.mouth, ea.theta_axis);
   return out;

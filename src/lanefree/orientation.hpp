@@ -39,6 +39,9 @@ struct ExitApproach {
   Vec2 mouth;               // m, mouth point: where the arc ends, along the axis
   double far = 30.0;        // m from the mouth point: (27) only beyond, blend inside
   double near = 12.0;       // m: the exit arc only inside
+  // rad, the steepest chord m - p (against the axis) whose heading the arc asks for;
+  // a steeper one is held at it (corridor.exit_arc_max_chord_deg; pi/2: no limit)
+  double max_chord = 0.5 * kPi;
 };
 
 // The exit arc at p, if p is in its zone: upstream (clockwise) of the mouth point,
@@ -46,7 +49,7 @@ struct ExitApproach {
 struct ExitArcSample {
   bool in_zone = false;
   double weight = 0.0;    // 0 at `far` from m, 1 inside `near`
-  double heading = 0.0;   // rad, the arc's heading at p (chord at most kMaxChord steep)
+  double heading = 0.0;   // rad, the arc's heading at p (chord at most max_chord steep)
   double radius = 0.0;    // m, the arc's radius
   double distance = 0.0;  // m, |m - p|
 };
@@ -54,7 +57,7 @@ ExitArcSample exit_arc_sample(Vec2 p, const ExitApproach& ea);
 
 // Exit loop (decisions.md D37): for a next-branch OD, which enters the ring too close
 // to the mouth for the arc, the circle through p that reaches m along the axis,
-// whatever its chord (no kMaxChord limit: this circle loops inward from the entry and
+// whatever its chord (no max_chord limit: this circle loops inward from the entry and
 // comes back out to the mouth). Defined upstream of m and short of it along the axis.
 struct ExitLoopSample {
   bool valid = false;

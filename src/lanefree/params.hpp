@@ -152,6 +152,10 @@ struct CorridorParams {
   // visible ODs: radial room (m) between the chord and the outer circle that an
   // entering vehicle's lateral position must leave it at the mouth (decisions.md D12)
   double mouth_clearance = 2.0;
+  // deg of ring: the entry mouth's edge, corner and median bound a ring vehicle
+  // whose front is less than this past the origin axis, the exit mouth's one whose
+  // front is less than this short of the destination axis (boundary_set, D7)
+  double mouth_window_deg = 25.0;
   // exits narrower than this (m) are reached on an exit arc (decisions.md D33): (27)
   // aims at the start of a quarter circle of radius exit_arc_radius that ends on the
   // exit half's centre line at the mouth, along the axis; 0 switches it off
@@ -160,10 +164,19 @@ struct CorridorParams {
   // m/s^2: on the arc the desired speed is at most sqrt(a rho) for the arc's radius
   // rho at the vehicle, and rises by 2 a per metre farther from the mouth
   double exit_arc_accel = 3.0;
+  // deg: the steepest chord (mouth point seen from the vehicle, against the axis)
+  // whose arc heading, axis + 2 chord, the exit arc asks for; a steeper chord is
+  // held here, so that a vehicle near the outer circle keeps across the axis
+  // instead of looping inward (D33)
+  double exit_arc_max_chord_deg = 45.0;
   // a next-branch OD to such an exit loops into the ring on the circle through the
   // vehicle that reaches the mouth point along the axis, its corridor's inner arc
   // moved in to hold that loop (decisions.md D37); false: (27) alone, as before
   bool next_branch_loop = true;
+  // m: a next-branch OD loops in only where the deepest of its loops (from the
+  // entry's median point) clears the island's offset radius by this, and its
+  // corridor's inner arc lies this far inside that loop (D37, D47)
+  double loop_room = 3.0;
   // entering vehicles keep off the median near the mouth of a branch whose exit half
   // is narrower than a leaver's front-corner reach, by a clearance that tapers from
   // the mouth to 4 body lengths out (decisions.md D51); false: the median alone

@@ -138,10 +138,13 @@ void corridor_fields(P& p, F& f) {
   f("alpha_max", p.alpha_max);
   f("next_arc_fraction", p.next_arc_fraction);
   f("mouth_clearance", p.mouth_clearance);
+  f("mouth_window_deg", p.mouth_window_deg);
   f("exit_arc_width", p.exit_arc_width);
   f("exit_arc_radius", p.exit_arc_radius);
   f("exit_arc_accel", p.exit_arc_accel);
+  f("exit_arc_max_chord_deg", p.exit_arc_max_chord_deg);
   f("next_branch_loop", p.next_branch_loop);
+  f("loop_room", p.loop_room);
   f("entry_apron", p.entry_apron);
   f("chord_turn_room", p.chord_turn_room);
   f("chord_to_exit_arc", p.chord_to_exit_arc);
