@@ -137,6 +137,10 @@ struct BoundaryParams {
   // vehicles beside the ego bound its boundary controllers by half-planes along
   // their facing side (an askew one by its nearest corner); false: none (D16)
   bool side_neighbours = true;
+  // deg: a neighbour whose heading is within this of the ego's is beside it, and the
+  // line of its facing side bounds the ego; a more askew one bounds it by its nearest
+  // corner, along the ego's heading (D16)
+  double side_parallel_deg = 25.0;
 };
 
 // [corridor]
@@ -148,6 +152,10 @@ struct CorridorParams {
   // visible ODs: radial room (m) between the chord and the outer circle that an
   // entering vehicle's lateral position must leave it at the mouth (decisions.md D12)
   double mouth_clearance = 2.0;
+  // deg of ring: the entry mouth's edge, corner and median bound a ring vehicle
+  // whose front is less than this past the origin axis, the exit mouth's one whose
+  // front is less than this short of the destination axis (boundary_set, D7)
+  double mouth_window_deg = 25.0;
   // exits narrower than this (m) are reached on an exit arc (decisions.md D33): (27)
   // aims at the start of a quarter circle of radius exit_arc_radius that ends on the
   // exit half's centre line at the mouth, along the axis; 0 switches it off
@@ -156,10 +164,19 @@ struct CorridorParams {
   // m/s^2: on the arc the desired speed is at most sqrt(a rho) for the arc's radius
   // rho at the vehicle, and rises by 2 a per metre farther from the mouth
   double exit_arc_accel = 3.0;
+  // deg: the steepest chord (mouth point seen from the vehicle, against the axis)
+  // whose arc heading, axis + 2 chord, the exit arc asks for; a steeper chord is
+  // held here, so that a vehicle near the outer circle keeps across the axis
+  // instead of looping inward (D33)
+  double exit_arc_max_chord_deg = 45.0;
   // a next-branch OD to such an exit loops into the ring on the circle through the
   // vehicle that reaches the mouth point along the axis, its corridor's inner arc
   // moved in to hold that loop (decisions.md D37); false: (27) alone, as before
   bool next_branch_loop = true;
+  // m: a next-branch OD loops in only where the deepest of its loops (from the
+  // entry's median point) clears the island's offset radius by this, and its
+  // corridor's inner arc lies this far inside that loop (D37, D47)
+  double loop_room = 3.0;
   // entering vehicles keep off the median near the mouth of a branch whose exit half
   // is narrower than a leaver's front-corner reach, by a clearance that tapers from
   // the mouth to 4 body lengths out (decisions.md D51); false: the median alone
@@ -246,6 +263,9 @@ struct ReleaseParams {
 // [safety] longitudinal safety controller (35)-(38), Appendix D
 struct SafetyParams {
   double w_th = 2.0;
+  // m/s: above this speed the path band also runs along the arc of the last
+  // steering command; slower, the command swings while the vehicle stands (D15)
+  double turn_band_speed = 2.5;
   double D_s = 7.0;
   // m, the safety distance kept to a leader (a body in the path corridor heading
   // the ego's way), from the ego's front; D_s stays the one to a cross-point and
@@ -290,9 +310,15 @@ struct SafetyParams {
   // then the later arrival (D16); false: every cross-point ahead binds the ego, as printed
   bool crossing_priority = true;
   // two vehicles in ring phases are predicted on spirals (constant angle to the
-  // circle), a vehicle heading more than 30 deg off s_d along its heading (D34);
+  // circle), a vehicle heading more than heading_skew_deg off s_d along its heading (D34);
   // false: the printed straight lines and circles along the desired orientation
   bool ring_spirals = true;
+  // deg: with ring_spirals, a ring vehicle heading more than this off its desired
+  // orientation is predicted along its heading, skewed (D34)
+  double heading_skew_deg = 30.0;
+  // deg: a ring motion more than this off its circle (nearly radial) is predicted
+  // on the printed line rather than a spiral (D34)
+  double max_spiral_deg = 85.0;
   // a vehicle that gave way at a cross-point keeps giving way while the crossing
   // lasts (D34); false: who yields is decided afresh at every step
   bool give_way_hold = true;

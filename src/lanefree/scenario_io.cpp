@@ -128,6 +128,7 @@ void boundary_fields(P& p, F& f) {
   f("swept_entry_corner", p.swept_entry_corner);
   f("corner_ahead_time", p.corner_ahead_time);
   f("side_neighbours", p.side_neighbours);
+  f("side_parallel_deg", p.side_parallel_deg);
 }
 
 template <class P, class F>
@@ -137,10 +138,13 @@ void corridor_fields(P& p, F& f) {
   f("alpha_max", p.alpha_max);
   f("next_arc_fraction", p.next_arc_fraction);
   f("mouth_clearance", p.mouth_clearance);
+  f("mouth_window_deg", p.mouth_window_deg);
   f("exit_arc_width", p.exit_arc_width);
   f("exit_arc_radius", p.exit_arc_radius);
   f("exit_arc_accel", p.exit_arc_accel);
+  f("exit_arc_max_chord_deg", p.exit_arc_max_chord_deg);
   f("next_branch_loop", p.next_branch_loop);
+  f("loop_room", p.loop_room);
   f("entry_apron", p.entry_apron);
   f("chord_turn_room", p.chord_turn_room);
   f("chord_to_exit_arc", p.chord_to_exit_arc);
@@ -187,6 +191,7 @@ void release_fields(P& p, F& f) {
 template <class P, class F>
 void safety_fields(P& p, F& f) {
   f("w_th", p.w_th);
+  f("turn_band_speed", p.turn_band_speed);
   f("D_s", p.D_s);
   f("D_s_leader", p.D_s_leader);
   f("leader_from_rear_axle", p.leader_from_rear_axle);
@@ -207,6 +212,8 @@ void safety_fields(P& p, F& f) {
   f("braking_curve", p.braking_curve);
   f("crossing_priority", p.crossing_priority);
   f("ring_spirals", p.ring_spirals);
+  f("heading_skew_deg", p.heading_skew_deg);
+  f("max_spiral_deg", p.max_spiral_deg);
   f("give_way_hold", p.give_way_hold);
   f("waited_for_goes", p.waited_for_goes);
   f("deadlock_release", p.deadlock_release);
