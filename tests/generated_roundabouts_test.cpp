@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "envelope_cases.hpp"
 #include "lanefree/generator.hpp"
 #include "lanefree/scenario_io.hpp"
 #include "lanefree/simulation.hpp"
@@ -62,10 +63,11 @@ LoneTrip drive_lone(ScenarioDef sc, int o, int d, double lateral, std::optional<
   return {sim.audit(), sim.trips().front()};
 }
 
-// `laterals` evenly spaced release positions across each OD's range (3: its two
-// ends and its middle, 1: its middle); `speed` the release speed (none: v*)
-LoneResult drive_each_od(std::uint64_t seed, int laterals = 3, std::optional<double> speed = std::nullopt) {
-  const ScenarioDef base = lone_base(seed);
+// every OD of `base`, from `laterals` evenly spaced release positions across each
+// OD's range (3: its two ends and its middle, 1: its middle); `speed` the release
+// speed (none: v*); `label` names the roundabout in the report
+LoneResult drive_each_od_of(const ScenarioDef& base, const std::string& label, int laterals = 3,
+                            std::optional<double> speed = std::nullopt) {
   const int n = static_cast<int>(base.geometry.branches.size());
   const auto probe = std::make_shared<const Model>(base);
   LoneResult out;
@@ -87,7 +89,7 @@ LoneResult drive_each_od(std::uint64_t seed, int laterals = 3, std::optional<dou
         if (ok) continue;
         ++out.failed;
         out.hard_failed += !hard_ok;
-        rep << "  seed " << seed << " OD " << o << "->" << d << " (" << to_string(probe->corridor(o, d).kind)
+        rep << "  " << label << " OD " << o << "->" << d << " (" << to_string(probe->corridor(o, d).kind)
             << ") lateral " << lateral << ": offroad " << a.offroad_steps << " (max "
             << a.max_offroad_depth << " m), wrong-way " << a.wrong_way_steps << ", missed "
             << a.missed_exits << ", wrong exit " << a.wrong_exits << ", unfinished " << a.unfinished
@@ -97,6 +99,10 @@ LoneResult drive_each_od(std::uint64_t seed, int laterals = 3, std::optional<dou
     }
   out.report = rep.str();
   return out;
+}
+
+LoneResult drive_each_od(std::uint64_t seed, int laterals = 3, std::optional<double> speed = std::nullopt) {
+  return drive_each_od_of(lone_base(seed), "seed " + std::to_string(seed), laterals, speed);
 }
 
 std::string describe(std::uint64_t seed) {
@@ -151,6 +157,36 @@ INSTANTIATE_TEST_SUITE_P(Generated, LoneVehiclesSlow, ::testing::Range<std::uint
 // the entering reference governor no lone trip of the OD leaves the reference
 // beyond Theta_enter; without it (the offset of D5 relaxing with distance alone)
 // one of its three lateral positions did, 81.1 deg against 80 (2026-12-18)
+// D85: the envelope's corner, its smallest and thinnest ring (R_in 15 m, R_out
+// 27 m) with three evenly spaced branches of 3.5 m halves, the last one's exit
+// half 3.0 m, the narrowest the envelope allows. Every OD from three lateral
+// positions meets the whole bar with the exit arc's radius of D85 (R_out / 4 =
+// 6.75 m); with the former rule's half ring width (6 m) lone trips into the
+// 3.0 m half put a body off the road (6 of 27 trips, up to 0.07 m, 2026-12-18).
+TEST(LoneVehiclesEnvelopeCorner, TheSmallestThinnestRingWithAThreeMetreExitMeetsTheBar) {
+  testing::RingSpec spec;
+  spec.inner_radius = kEnvelope.inner_radius_min;
+  spec.outer_radius = kEnvelope.inner_radius_min + kEnvelope.ring_width_min;
+  spec.branches = 3;
+  spec.entry_width = 3.5;
+  spec.exit_width = 3.5;
+  spec.length = 40.0;
+  spec.last_exit_width = kEnvelope.half_width_min;
+  ScenarioDef base = parse_scenario(testing::ring_toml(spec), "corner.toml");
+  base.params.simulation.duration = trip_limit(base.geometry);
+  ASSERT_DOUBLE_EQ(base.params.corridor.exit_arc_radius, 0.25 * spec.outer_radius);
+  const LoneResult r = drive_each_od_of(base, "envelope corner");
+  std::printf("envelope corner: %d trips, %d fail the bar (%d with a hard count)\n", r.trips, r.failed,
+              r.hard_failed);
+  EXPECT_EQ(r.trips, 27);
+  EXPECT_EQ(r.failed, 0) << r.report;
+  ScenarioDef former = base;
+  former.params.corridor.exit_arc_radius = 0.5 * (spec.outer_radius - spec.inner_radius);
+  const LoneResult f = drive_each_od_of(former, "envelope corner, half ring width");
+  std::printf("with the half ring width: %d of %d trips with a hard count\n", f.hard_failed, f.trips);
+  EXPECT_GT(f.hard_failed, 0);
+}
+
 TEST(LoneVehiclesGovernor, TheEnteringReferenceGovernorKeepsAHeldTurnWithinTheta) {
   ScenarioDef base = lone_base(18);
   // since D82 this OD goes round once (no loop, no exit arc, a narrow exit); the

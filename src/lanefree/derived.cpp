@@ -31,7 +31,7 @@ double derived_phi_b_deg(const GeometryDef& g) {
 double derived_exit_arc_width(const VehicleParams& vp) { return vp.length + vp.width; }
 
 double derived_exit_arc_radius(const GeometryDef& g) {
-  return std::min({kExitArcRadius, 0.25 * g.outer_radius, 0.5 * (g.outer_radius - g.inner_radius)});
+  return std::min(kExitArcRadius, 0.25 * g.outer_radius);  // D48, D85
 }
 
 void resolve_derived(ScenarioDef& sc, const std::function<bool(const std::string&)>& given) {

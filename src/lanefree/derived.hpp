@@ -21,8 +21,10 @@ double derived_phi_b_deg(const GeometryDef& g);
 // corridor.exit_arc_width (m): sigma + w, a half narrower than the body's length
 // plus its width is reached on an exit arc
 double derived_exit_arc_width(const VehicleParams& vp);
-// corridor.exit_arc_radius (m): 8 m, at most R_out / 4 and half the ring width,
-// so that the arc's start lies well inside the ring
+// corridor.exit_arc_radius (m): 8 m, at most R_out / 4 (the loader's bound). Not
+// held to half the ring width (D85): on the thinnest rings that made the arc too
+// tight for a body to turn on it into a 3 m half; with R_out - R_in >= 12 m its
+// start still lies at least 4 m outside the island
 double derived_exit_arc_radius(const GeometryDef& g);
 
 // Fills every derivable key that `given` says the scenario does not set, and

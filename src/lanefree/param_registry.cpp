@@ -87,7 +87,7 @@ constexpr std::array kRegistry = {
   ParamInfo{"corridor.mouth_clearance", "m", R::NonNegative, 0, 0, "", "visible ODs: room the chord leaves at the mouth for the entering vehicle (D12)", ""},
   ParamInfo{"corridor.mouth_window_deg", "deg", R::Closed, 0, 180, "", "the entry mouth bounds a ring vehicle whose front is less than this past the origin axis, the exit mouth one less than this short of the destination axis (D7)", ""},
   ParamInfo{"corridor.exit_arc_width", "m", R::NonNegative, 0, 0, "", "exits narrower than this are reached on an exit arc; 0: off (D33)", "vehicle.length + vehicle.width"},
-  ParamInfo{"corridor.exit_arc_radius", "m", R::None, 0, 0, "[vehicle.length, geometry.outer_radius / 4] where an exit is narrower than exit_arc_width", "radius of the quarter circle that ends on the exit centre line at the mouth (D33)", "min(8, outer_radius / 4, (outer_radius - inner_radius) / 2)"},
+  ParamInfo{"corridor.exit_arc_radius", "m", R::None, 0, 0, "[vehicle.length, geometry.outer_radius / 4] where an exit is narrower than exit_arc_width", "radius of the quarter circle that ends on the exit centre line at the mouth (D33)", "min(8, outer_radius / 4)"},
   ParamInfo{"corridor.exit_arc_accel", "m/s^2", R::Positive, 0, 0, "", "desired speed on the exit arc at most sqrt(a rho), rising by 2 a per metre from the mouth", ""},
   ParamInfo{"corridor.exit_arc_max_chord_deg", "deg", R::Closed, 0, 90, "", "steepest chord to the mouth point whose arc heading (axis + 2 chord) the exit arc asks for; a steeper one is held here (D33)", ""},
   ParamInfo{"corridor.next_branch_loop", "", R::None, 0, 0, "", "next-branch ODs to an exit arc loop in to reach it along its axis (D37)", ""},
