@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -450,6 +451,51 @@ TEST(CorridorContains, InvisibleApproachLine) {
   // progress outside [0, total]
   EXPECT_FALSE(c.contains(g, polar_pt(70.0, 90.0), -0.01));
   EXPECT_FALSE(c.contains(g, polar_pt(70.0, 90.0), kPi + 0.01));
+}
+
+// D86: on the envelope's largest thin ring (R_in 150 m, R_out 162 m) with sixteen
+// 3 m halves, the approach line of an invisible OD meets the outer circle at the
+// exit's centre 22.8 deg off the tangent, and the exit arc (D33) runs inside it for
+// the last metres before the mouth. The quarter disc between the arc and the exit's
+// corner is in the corridor; the island's side of the arc is not.
+TEST(CorridorContains, TheExitArcsQuarterDiscIsInTheCorridor) {
+  GeometryDef gd;
+  gd.inner_radius = 150.0;
+  gd.outer_radius = 162.0;
+  for (int k = 0; k < 16; ++k) {
+    char name[8];
+    std::snprintf(name, sizeof name, "b%d", k);
+    gd.branches.push_back({name, 22.5 * k, 3.0, 3.0, 40.0});
+  }
+  const Roundabout g(gd);
+  CorridorParams cp = etoile_scenario().params.corridor;
+  cp.exit_arc_width = 5.9;
+  cp.exit_arc_radius = 8.0;
+  cp.phi_b_deg = 0.8 * rad2deg(std::acos(150.0 / 162.0));
+  const VehicleParams vp = etoile_scenario().params.vehicle;
+  const BodyOffsets o = body_offsets(g, vp, BoundaryParams{}, planned_turn_radius(vp, cp.loop_steer_share));
+  const Corridor c = make_corridor(g, 0, 2, cp, o);
+  ASSERT_EQ(c.kind, OdKind::Invisible);
+  ASSERT_TRUE(c.exit_arc);
+  const Branch& b = g.branch(2);
+  const Vec2 m = exit_mouth_point(g, 2);
+  const auto progress = [&](Vec2 p) { return wrap_2pi(std::atan2(p.y, p.x) - g.branch(0).angle); };
+  // a point of the arc 20 deg before its end (1.2 m inside the outer circle, 2.7 m
+  // beyond the exit half's edge line), and one 0.5 m on its corner side
+  const Vec2 centre = m - 8.0 * b.n;
+  const double phi = deg2rad(20.0);
+  const Vec2 on_arc = centre + 8.0 * (std::cos(phi) * b.n - std::sin(phi) * b.a);
+  const Vec2 corner_side = centre + 7.5 * (std::cos(phi) * b.n - std::sin(phi) * b.a);
+  const Vec2 island_side = centre + 8.5 * (std::cos(phi) * b.n - std::sin(phi) * b.a);
+  for (const Vec2& q : {on_arc, corner_side, island_side})
+    ASSERT_LT(dot(q - c.approach_p0, c.approach_nrm), 0.0) << "the approach line alone leaves it out";
+  EXPECT_TRUE(c.contains(g, on_arc, progress(on_arc)));
+  EXPECT_TRUE(c.contains(g, corner_side, progress(corner_side)));
+  EXPECT_FALSE(c.contains(g, island_side, progress(island_side)));
+  // without the arc (exit_arc_width 0) the corridor is the printed one
+  cp.exit_arc_width = 0.0;
+  const Corridor printed = make_corridor(g, 0, 2, cp, o);
+  EXPECT_FALSE(printed.contains(g, on_arc, progress(on_arc)));
 }
 
 TEST(CorridorContains, UTurnUsesUnwrappedProgress) {

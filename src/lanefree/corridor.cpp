@@ -282,6 +282,10 @@ Corridor make_corridor(const Roundabout& g, int origin, int destination, const C
   const double rho = cp.exit_arc_radius;
   const double sweep = front_sweep(rho, off.length);
   c.arc_crosses_median = c.exit_arc && bd.exit_width < 2.0 * (sweep + off.line);
+  if (c.exit_arc) {
+    c.exit_arc_centre = exit_mouth_point(g, destination) - rho * bd.n;
+    c.exit_arc_rho = rho;
+  }
   return c;
 }
 
@@ -357,6 +361,14 @@ bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lappi
   if (r < g.inner_radius()) return false;
   if (lapping) return true;  // D39: the whole ring
   if (progress < 0.0 || progress > total) return false;
+  // D86: the exit arc (D33) is the path planned into a narrow exit; the quarter disc
+  // between it and the exit's corner, which the inner boundary printed for the OD
+  // (chord, arc or approach line) cuts on thin rings, belongs to the corridor
+  if (exit_arc_rho > 0.0) {
+    const Branch& bd = g.branch(destination);
+    const Vec2 q = p - exit_arc_centre;
+    if (dot(q, bd.n) >= 0.0 && dot(q, bd.a) <= 0.0 && dot(q, q) <= exit_arc_rho * exit_arc_rho) return true;
+  }
   switch (kind) {
     case OdKind::Visible: return dot(p - p_origin, chord_nrm) >= 0.0;
     case OdKind::NextBranch: return r >= arc_radius;

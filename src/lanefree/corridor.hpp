@@ -108,6 +108,10 @@ struct Corridor {
   bool swept_exit_corner = false;  // short ODs: the exit corner bounds the turn in by the swept circle (D68)
   bool exit_arc = false;    // reaches a narrow exit on the exit arc (D33)
   bool arc_crosses_median = false;  // and the body's sweep on the arc reaches past the median (D47)
+  // D86: with exit_arc, the centre and radius of the exit arc's quarter circle; the
+  // quarter disc between the arc and the exit's corner is part of the corridor
+  Vec2 exit_arc_centre;
+  double exit_arc_rho = 0.0;
   Vec2 p_origin;            // left-most point of the entry (median at the outer circle)
   Vec2 p_dest;              // left-most point of the exit (median at the outer circle)
   Vec2 chord_nrm;           // visible: outward normal of the chord p_origin-p_dest
