@@ -26,6 +26,11 @@
 #   make verify-lone every OD of 30 generated roundabouts, a lone vehicle at a time from three
 #                    lateral positions, held to the whole bar (the same test make test runs,
 #                    on its own)
+#   make verify-corners
+#                    lone trips on 17 rings built at the envelope's corners (scripts/verify_corners.py,
+#                    not part of `make test`), every OD from three lateral positions at v* and
+#                    released at 2 m/s, held to the whole bar, into $(CORNERS_DIR) (exit 1 when a trip fails)
+#                      make verify-corners [CORNERS_ARGS='--rings A P --speeds v*']
 #   make ablation    the paper profile, the default and the default minus each extension
 #                    (scripts/ablation.py, not part of `make test`) on etoile-rush seeds
 #                    $(ABLATION_SEEDS), etoile-dense and two generated roundabouts, into
@@ -74,6 +79,9 @@ VERIFY_ARGS    ?=
 GEOMETRIES_DIR   ?= runs/verify-geometries
 GEOMETRIES_SEEDS ?=
 GEOMETRIES_ARGS  ?=
+# lone trips at the envelope's corners (make verify-corners)
+CORNERS_DIR    ?= runs/verify-corners
+CORNERS_ARGS   ?=
 # the ablation table (make ablation)
 ABLATION_DIR   ?= runs/ablation
 ABLATION_SEEDS ?= 1 2 3 4 5
@@ -90,7 +98,7 @@ COMPARE_OUT    ?= runs/compare
 FORMAT_DIRS := src tests bench
 
 .PHONY: all deps build build-asan build-tsan test test-cpp test-asan test-tsan test-python test-browser run \
-        verify verify-geometries verify-lone ablation study compare bench format format-check clean
+        verify verify-geometries verify-lone verify-corners ablation study compare bench format format-check clean
 
 # Targets run one after another; ninja and ctest do the parallel work.
 .NOTPARALLEL:
@@ -195,6 +203,10 @@ ablation: deps build
 # the lone-vehicle bar over generated roundabouts, every count zero (exit 1 when it fails)
 verify-lone: deps build
 	./$(BUILD_DIR)/lanefree_tests --gtest_filter='Generated/LoneVehicles.*'
+
+# lone trips on rings at the envelope's corners (exit 1 when a trip fails the bar)
+verify-corners: deps build
+	PYTHONPATH=$(PYTHONPATH_BUILD) $(PYTHON) scripts/verify_corners.py --out $(CORNERS_DIR) $(CORNERS_ARGS)
 
 # sixty runs on a local Dask cluster; a second `make study` skips the finished ones
 study: deps build
