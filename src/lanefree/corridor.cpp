@@ -364,7 +364,7 @@ bool Corridor::contains(const Roundabout& g, Vec2 p, double progress, bool lappi
   // D86: the exit arc (D33) is the path planned into a narrow exit; the quarter disc
   // between it and the exit's corner, which the inner boundary printed for the OD
   // (chord, arc or approach line) cuts on thin rings, belongs to the corridor
-  if (exit_arc_rho > 0.0) {
+  if (exit_arc) {
     const Branch& bd = g.branch(destination);
     const Vec2 q = p - exit_arc_centre;
     if (dot(q, bd.n) >= 0.0 && dot(q, bd.a) <= 0.0 && dot(q, q) <= exit_arc_rho * exit_arc_rho) return true;
